@@ -1,0 +1,90 @@
+"""`reuse episode` and `reuse render`: one interaction of the simulated world."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from ..errors import CommandError, ReuseError
+
+
+def register(sub):
+    p = sub.add_parser("episode", help="run one episode and print its effect as JSON",
+                       description="Run one 26-parameter motor command in a task's scene and print "
+                                   "the effect (dx, dy in mm, saliency) as JSON.")
+    _common(p)
+    p.add_argument("--record", metavar="OUT.parquet",
+                   help="write the per-sample trajectory (time_s, q1..q6, marker_x/y/z, object_x/y/z)")
+    p.add_argument("--no-prefilter", action="store_true",
+                   help="always run full physics, even when the marker cannot reach the object")
+    p.set_defaults(func=run_episode)
+
+    r = sub.add_parser("render", help="render an episode as a 6-frame storyboard PNG and a GIF",
+                       description="Render one episode with pybullet's CPU renderer, arm drawn.")
+    _common(r)
+    r.add_argument("--out", required=True, metavar="DIR", help="output folder for storyboard.png and episode.gif")
+    r.add_argument("--frames", type=int, default=6, help="storyboard frames (default 6)")
+    r.set_defaults(func=run_render)
+
+
+def _common(p):
+    p.add_argument("--task", required=True, help="task name from config/tasks.yaml, or a task JSON object")
+    p.add_argument("--tasks-file", default=None, help="tasks file (default config/tasks.yaml)")
+    p.add_argument("--command", required=True, metavar="FILE.json",
+                   help="JSON file holding the 26 raw motor parameters (SPEC section 2 layout)")
+
+
+def load_command(path: str):
+    try:
+        data = json.loads(Path(path).read_text())
+    except OSError as exc:
+        raise CommandError(f"{path}: cannot read command file ({exc.strerror})") from None
+    except json.JSONDecodeError as exc:
+        raise CommandError(f"{path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    if isinstance(data, dict) and "command" in data:
+        data = data["command"]
+    if not isinstance(data, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                             or v is None for v in data):
+        raise CommandError(f"{path}: expected a JSON list of 26 numbers")
+    return [float("nan") if v is None else v for v in data]
+
+
+def _environment(args, prefilter=True):
+    from ..dmp import check_command
+    from ..environment import SimEnvironment
+    from ..task import resolve_task
+
+    task = resolve_task(args.task, args.tasks_file)
+    raw = load_command(args.command)
+    try:
+        command = check_command(raw)
+    except CommandError as exc:
+        raise CommandError(f"{args.command}: {exc}") from None
+    return SimEnvironment(task, prefilter=prefilter), command
+
+
+def run_episode(args) -> int:
+    env, command = _environment(args, prefilter=not args.no_prefilter)
+    outcome = env.execute(command, record=bool(args.record))
+    if args.record:
+        from ..trajectory import write_trajectory
+
+        write_trajectory(outcome.recording, args.record, task=env.task, command=command,
+                         truncated=outcome.truncated)
+    dx, dy, sal = (float(v) for v in outcome.effect)
+    print(json.dumps({"task": env.task.name, "dx": dx, "dy": dy, "saliency": sal,
+                      "truncated": bool(outcome.truncated)}))
+    return 0
+
+
+def run_render(args) -> int:
+    from ..render import render_episode
+
+    env, command = _environment(args)
+    if args.frames < 1:
+        raise ReuseError("--frames must be at least 1")
+    paths = render_episode(env, command, args.out, frames=args.frames)
+    for path in paths:
+        print(path, file=sys.stdout)
+    return 0

@@ -1,0 +1,17 @@
+"""User-facing errors: each names the file, field and expected value."""
+
+
+class ReuseError(Exception):
+    """An error caused by bad input; the CLI prints it on one line and exits 2."""
+
+
+class ConfigError(ReuseError):
+    pass
+
+
+class CommandError(ReuseError):
+    pass
+
+
+class RunFileError(ReuseError):
+    pass

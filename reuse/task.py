@@ -1,0 +1,153 @@
+"""A task is data: the object, the arena and the physics (SPEC section 4).
+
+Tasks live in `config/tasks.yaml`; the workflow passes a task as a JSON object so that a change
+of one task's values reaches Snakemake through `params:`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+import yaml
+
+from .errors import ConfigError
+
+DEFAULT_TASKS_FILE = Path(__file__).resolve().parent.parent / "config" / "tasks.yaml"
+SHAPES = ("cube", "ball")
+
+
+@dataclass(frozen=True)
+class Physics:
+    time_step_s: float = 1.0 / 240.0
+    lateral_friction: float = 0.5
+    rolling_friction: float = 1e-4
+    spinning_friction: float = 1e-4
+    restitution: float = 0.0
+    sleep_threshold: float = 1e-3
+    solver_iterations: int = 50
+
+
+@dataclass(frozen=True)
+class Task:
+    name: str
+    shape: str
+    size_mm: float
+    position_mm: tuple[float, float]
+    mass_kg: float = 0.05
+    table_z_mm: float = 133.0
+    arena_mm: float = 300.0
+    arena_centre_mm: tuple[float, float] = (245.0, 0.0)
+    marker_diameter_mm: float = 11.0
+    physics: Physics = field(default_factory=Physics)
+
+    @property
+    def sensory_bounds(self):
+        """S = [-150, 150] x [-150, 150] x [0, 1] (SPEC section 5)."""
+        half = self.arena_mm / 2.0
+        return [[-half, half], [-half, half], [0.0, 1.0]]
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["position_mm"] = list(self.position_mm)
+        d["arena_centre_mm"] = list(self.arena_centre_mm)
+        return d
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    @classmethod
+    def from_dict(cls, data, source: str = "task") -> "Task":
+        """Validate and build; errors name the source, the key and the expected value."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"{source}: expected a mapping of task keys, got {type(data).__name__}")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ConfigError(f"{source}: unknown key '{unknown[0]}', expected one of {sorted(known)}")
+        for key in ("name", "shape", "size_mm", "position_mm"):
+            if key not in data:
+                raise ConfigError(f"{source}: missing key '{key}'")
+        name = data["name"]
+        if not isinstance(name, str) or not name:
+            raise ConfigError(f"{source}: 'name' must be a non-empty string")
+        where = f"{source}: task '{name}'"
+        if data["shape"] not in SHAPES:
+            raise ConfigError(f"{where}: 'shape' is {data['shape']!r}, expected one of {list(SHAPES)}")
+        kwargs = {"name": name, "shape": data["shape"],
+                  "position_mm": _xy(data["position_mm"], f"{where}: 'position_mm'")}
+        if "arena_centre_mm" in data:
+            kwargs["arena_centre_mm"] = _xy(data["arena_centre_mm"], f"{where}: 'arena_centre_mm'")
+        for key, lo, hi in (("size_mm", 1.0, 200.0), ("mass_kg", 1e-4, 10.0),
+                            ("table_z_mm", -1000.0, 1000.0), ("arena_mm", 50.0, 2000.0),
+                            ("marker_diameter_mm", 0.5, 100.0)):
+            if key in data:
+                kwargs[key] = _number(data[key], f"{where}: '{key}'", lo, hi)
+        kwargs["physics"] = _physics(data.get("physics", {}), f"{where}: 'physics'")
+        return cls(**kwargs)
+
+
+def _number(value, what, lo=-math.inf, hi=math.inf) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{what} must be a finite number, got {value!r}")
+    if not lo <= value <= hi:
+        raise ConfigError(f"{what} is {value!r}, expected a value in [{lo:g}, {hi:g}]")
+    return float(value)
+
+
+def _xy(value, what) -> tuple[float, float]:
+    if not (isinstance(value, (list, tuple)) and len(value) == 2):
+        raise ConfigError(f"{what} must be [x, y] in mm, got {value!r}")
+    return tuple(_number(v, what) for v in value)
+
+
+_PHYSICS_RANGES = {"time_step_s": (1e-4, 0.05), "lateral_friction": (0.0, 10.0),
+                   "rolling_friction": (0.0, 1.0), "spinning_friction": (0.0, 1.0),
+                   "restitution": (0.0, 1.0), "sleep_threshold": (0.0, 1.0),
+                   "solver_iterations": (1, 1000)}
+
+
+def _physics(data, where) -> Physics:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where} must be a mapping, got {data!r}")
+    unknown = sorted(set(data) - set(_PHYSICS_RANGES))
+    if unknown:
+        raise ConfigError(f"{where}: unknown key '{unknown[0]}', expected one of {sorted(_PHYSICS_RANGES)}")
+    kwargs = {}
+    for key, (lo, hi) in _PHYSICS_RANGES.items():
+        if key in data:
+            value = _number(data[key], f"{where}.{key}", lo, hi)
+            kwargs[key] = int(value) if key == "solver_iterations" else value
+    return Physics(**kwargs)
+
+
+def load_tasks(path: str | Path | None = None) -> dict[str, Task]:
+    """All tasks of a tasks file (default `config/tasks.yaml`), validated."""
+    path = Path(path) if path is not None else DEFAULT_TASKS_FILE
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read tasks file ({exc.strerror})") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
+    if not isinstance(raw, dict) or not isinstance(raw.get("tasks"), dict):
+        raise ConfigError(f"{path}: expected a top-level 'tasks' mapping")
+    return {name: Task.from_dict({"name": name, **(spec or {})}, source=str(path))
+            for name, spec in raw["tasks"].items()}
+
+
+def resolve_task(spec: str, tasks_file: str | Path | None = None) -> Task:
+    """A task from a name in the tasks file, or from a JSON object string."""
+    text = spec.strip()
+    if text.startswith("{"):
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ConfigError(f"--task: not a valid JSON object ({exc.msg} at char {exc.pos})") from None
+        return Task.from_dict(data, source="--task")
+    tasks = load_tasks(tasks_file)
+    if text not in tasks:
+        raise ConfigError(f"unknown task '{text}', expected one of {sorted(tasks)}")
+    return tasks[text]

@@ -1,0 +1,1 @@
+"""EXPLORE, TRANSFER and REUSE (paper Algorithms 1-3)."""

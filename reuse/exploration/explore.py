@@ -1,0 +1,182 @@
+"""EXPLORE (paper Algorithm 1, SPEC section 1), and the loop REUSE shares with it.
+
+For t in 0..n-1: if t < K_boot or RANDOM() >= p_goal, motor babbling (or, in REUSE, reuse
+babbling with probability p_transfer); otherwise goal babbling. Goal babbling draws a goal
+uniformly in S with probability p_random (strategy "goal-random"), else uniformly in one of the
+grid cells holding a salient observed effect ("goal-cell"); the goal's saliency is always 1 and
+the command is the L-BFGS-B inverse of the LWLR forward model. Before any salient effect exists
+there is no cell to pick, so such a step falls back to a random goal and is recorded as
+"goal-random" (what actually happened).
+
+All randomness comes from one numpy Generator, drawn in a fixed order per step: the p_goal
+draw (only when t >= K_boot), then the p_transfer draw (REUSE, motor steps only), then the
+strategy's own draws. Resuming restores the generator's state from the journal.
+"""
+
+from __future__ import annotations
+
+import bisect
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..learning.inverse import GRADIENTS, OBJECTIVES, LBFGSBInverse
+from ..learning.lwlr import LWLRForwardModel
+from ..runfiles import Step
+from .grid import SensoryGrid
+
+
+@dataclass(frozen=True)
+class ExplorationParams:
+    """Every parameter of SPEC section 1 and 5 that shapes a run; defaults are the paper's."""
+
+    n: int = 1000
+    k_boot: int = 300
+    p_goal: float = 0.9
+    p_random: float = 0.8
+    p_transfer: float = 0.5  # REUSE only
+    grid_cells: int = 20
+    saliency_cells: int = 2
+    lwlr_k: int | None = None  # None: 2 d + 1
+    inverse_maxiter: int = 500
+    inverse_ftol: float = 1e-5
+    inverse_gtol: float = 1e-3
+    inverse_gradient: str = "analytic"
+    inverse_objective: str = "squared"
+
+    def __post_init__(self):
+        for name in ("n", "grid_cells", "saliency_cells", "inverse_maxiter"):
+            if int(getattr(self, name)) < 1:
+                raise ConfigError(f"parameter '{name}' is {getattr(self, name)!r}, expected an integer >= 1")
+        if self.k_boot < 0:
+            raise ConfigError(f"parameter 'k_boot' is {self.k_boot!r}, expected an integer >= 0")
+        for name in ("p_goal", "p_random", "p_transfer"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 1.0:
+                raise ConfigError(f"parameter '{name}' is {v!r}, expected a probability in [0, 1]")
+        if self.lwlr_k is not None and self.lwlr_k < 1:
+            raise ConfigError(f"parameter 'lwlr_k' is {self.lwlr_k!r}, expected an integer >= 1 or none")
+        for name in ("inverse_ftol", "inverse_gtol"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"parameter '{name}' is {getattr(self, name)!r}, expected a positive number")
+        if self.inverse_objective not in OBJECTIVES:
+            raise ConfigError(f"parameter 'inverse_objective' is {self.inverse_objective!r}, expected one of "
+                              f"{list(OBJECTIVES)}")
+        if self.inverse_gradient not in GRADIENTS:
+            raise ConfigError(f"parameter 'inverse_gradient' is {self.inverse_gradient!r}, expected one of "
+                              f"{list(GRADIENTS)}")
+
+    def to_dict(self, kind: str = "reuse") -> dict:
+        d = asdict(self)
+        if kind == "explore":
+            d.pop("p_transfer")
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "ExplorationParams":
+        known = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in known})
+
+
+def motor_babbling(rng: np.random.Generator, motor_bounds: np.ndarray) -> np.ndarray:
+    """A command drawn uniformly in the motor box M."""
+    return rng.uniform(motor_bounds[:, 0], motor_bounds[:, 1])
+
+
+def goal_babbling(rng: np.random.Generator, p_random: float, sensory_bounds: np.ndarray,
+                  grid: SensoryGrid, salient_cells: list) -> tuple[str, np.ndarray]:
+    """(strategy, goal): a goal uniform in S, or uniform in a random salient cell; saliency 1."""
+    if rng.random() < p_random or not salient_cells:
+        xy = rng.uniform(sensory_bounds[:2, 0], sensory_bounds[:2, 1])
+        strategy = "goal-random"
+    else:
+        cell = salient_cells[rng.integers(len(salient_cells))]
+        xy = grid.sample(rng, np.unravel_index(cell, tuple(grid.cells)))
+        strategy = "goal-cell"
+    return strategy, np.array([xy[0], xy[1], 1.0])
+
+
+class Explorer:
+    """State of one EXPLORE / REUSE run: observations, forward and inverse models, bins."""
+
+    def __init__(self, env, params: ExplorationParams, rng: np.random.Generator, bins=None):
+        self.env = env
+        self.params = params
+        self.rng = rng
+        self.bins = bins
+        self.motor_bounds = np.asarray(env.motor_bounds, dtype=float)
+        self.sensory_bounds = np.asarray(env.sensory_bounds, dtype=float)
+        self.model = LWLRForwardModel(self.motor_bounds, k=params.lwlr_k, capacity=max(params.n, 1))
+        self.inverse = LBFGSBInverse(self.model, maxiter=params.inverse_maxiter, ftol=params.inverse_ftol,
+                                     gtol=params.inverse_gtol, gradient=params.inverse_gradient,
+                                     objective=params.inverse_objective)
+        # goal cells: the (dx, dy) grid; an effect is salient when it falls in the upper
+        # saliency cell of the 3-D grid (saliency >= 0.5 for 2 cells)
+        self.goal_grid = SensoryGrid(self.sensory_bounds[:2], [params.grid_cells] * 2)
+        self._sal_grid = SensoryGrid(self.sensory_bounds[2:], [params.saliency_cells])
+        self.salient_cells: list[int] = []  # sorted flat ids, so draws do not depend on history
+        self.steps: list[Step] = []
+
+    @property
+    def t(self) -> int:
+        return len(self.steps)
+
+    def observe(self, step: Step) -> None:
+        """Add one interaction (also used to replay a journal on resume)."""
+        if step.t != self.t:
+            raise ValueError(f"step t={step.t} arrives at position {self.t}")
+        self.steps.append(step)
+        self.model.update(step.command, step.effect)
+        if self._sal_grid.index(step.effect[2:])[0] == self.params.saliency_cells - 1 \
+                and self.params.saliency_cells > 1:
+            cell = int(self.goal_grid.flat(self.goal_grid.index(step.effect[:2])))
+            i = bisect.bisect_left(self.salient_cells, cell)
+            if i == len(self.salient_cells) or self.salient_cells[i] != cell:
+                self.salient_cells.insert(i, cell)
+        if step.strategy == "reuse" and self.bins is not None:
+            self.bins.remove(step.source_row)
+
+    def choose(self) -> tuple[str, np.ndarray, np.ndarray | None, int | None]:
+        """(strategy, command, goal, source_row) for the next step."""
+        p, rng = self.params, self.rng
+        if self.t < p.k_boot or rng.random() >= p.p_goal:
+            if self.bins is not None and rng.random() < p.p_transfer:
+                from .reuse import reuse_babbling
+
+                drawn = reuse_babbling(rng, self.bins)
+                if drawn is not None:
+                    command, source_row = drawn
+                    return "reuse", command, None, source_row
+            return "motor", motor_babbling(rng, self.motor_bounds), None, None
+        strategy, goal = goal_babbling(rng, p.p_random, self.sensory_bounds, self.goal_grid, self.salient_cells)
+        return strategy, self.inverse.infer(goal), goal, None
+
+    def step(self) -> Step:
+        strategy, command, goal, source_row = self.choose()
+        record = bool(getattr(self.env, "records_marker_paths", False))
+        outcome = self.env.execute(command, record=record) if record else self.env.execute(command)
+        marker = None
+        if record and outcome.recording is not None:
+            rec = outcome.recording
+            m = np.asarray(rec.marker_mm, dtype=float)
+            marker = {"time_s": np.asarray(rec.time_s, float).tolist(), "x": m[:, 0].tolist(),
+                      "y": m[:, 1].tolist(), "z": m[:, 2].tolist()}
+        step = Step(t=self.t, strategy=strategy, command=np.asarray(command, dtype=float),
+                    effect=np.asarray(outcome.effect, dtype=float).copy(), truncated=bool(outcome.truncated),
+                    goal=goal, source_row=source_row, marker=marker)
+        self.observe(step)
+        return step
+
+    def run(self, on_step=None) -> list[Step]:
+        """Run to n interactions; ``on_step(step, explorer)`` after each (journal, progress)."""
+        while self.t < self.params.n:
+            step = self.step()
+            if on_step is not None:
+                on_step(step, self)
+        return self.steps
+
+
+def explore(env, params: ExplorationParams = ExplorationParams(), seed: int = 0, on_step=None) -> list[Step]:
+    """EXPLORE(A, K_boot, p_goal, p_random): the exploration trajectory as Step records."""
+    return Explorer(env, params, np.random.default_rng(seed)).run(on_step)

@@ -1,0 +1,109 @@
+"""Inverse models (SPEC section 5).
+
+* ``LBFGSBInverse``: minimise ||y_goal - LWLR(x)|| over [0, 1]^d with L-BFGS-B, started at
+  the command of the observation whose effect is nearest to the goal (paper IV-A.2). The
+  original setup used finite-difference gradients (scipy's default 2-point scheme); the
+  default here is the analytic Jacobian of the LWLR prediction for the current neighbour
+  set (see LWLRForwardModel.predict_with_jacobian). The objective is the squared error by
+  default: the same minimiser as the norm, but smooth at the goal, where the norm's kink makes
+  L-BFGS-B crawl (measured on a 1000-step cube run: 10 instead of 45 evaluations per goal, and a
+  lower final error); the explauto lineage of the original code also minimises the sum of
+  squares. ``objective="norm"`` gives the literal form. benchmarks/bench_learning.py compares
+  the variants on the real scene.
+* ``NearestNeighbourInverse``: the test inverse model of the evaluation (paper V-C): the
+  command of the observation whose effect is nearest to the goal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..errors import ReuseError
+from .lwlr import LWLRForwardModel
+
+GRADIENTS = ("analytic", "finite-difference")
+OBJECTIVES = ("squared", "norm")
+
+
+def nearest_effect_index(effects: np.ndarray, goal: np.ndarray) -> int:
+    """Row of ``effects`` nearest (Euclidean, raw units) to ``goal``; first one on ties."""
+    d = effects - goal
+    return int(np.argmin(np.einsum("ij,ij->i", d, d)))
+
+
+class LBFGSBInverse:
+    """Goal -> motor command through an LWLR forward model."""
+
+    def __init__(self, model: LWLRForwardModel, maxiter: int = 500, ftol: float = 1e-5,
+                 gtol: float = 1e-3, gradient: str = "analytic", objective: str = "squared"):
+        if gradient not in GRADIENTS:
+            raise ReuseError(f"inverse gradient {gradient!r}, expected one of {', '.join(GRADIENTS)}")
+        if objective not in OBJECTIVES:
+            raise ReuseError(f"inverse objective {objective!r}, expected one of {', '.join(OBJECTIVES)}")
+        self.objective = objective
+        self.model = model
+        self.maxiter, self.ftol, self.gtol = int(maxiter), float(ftol), float(gtol)
+        self.gradient = gradient
+        self.last_result = None
+
+    def _objective(self, goal):
+        model = self.model
+        squared = self.objective == "squared"
+
+        def f(qn):
+            r = goal - model.predict_normalised(qn)
+            e2 = float(r @ r)
+            return 0.5 * e2 if squared else np.sqrt(e2)
+
+        def f_and_grad(qn):
+            pred, jac = model.predict_with_jacobian(qn)
+            r = goal - pred
+            if squared:
+                return 0.5 * float(r @ r), -(r @ jac)
+            e = float(np.sqrt(r @ r))
+            if e == 0.0:
+                return 0.0, np.zeros_like(qn)
+            return e, -(r @ jac) / e
+
+        return f if self.gradient == "finite-difference" else f_and_grad
+
+    def infer_normalised(self, goal) -> np.ndarray:
+        goal = np.asarray(goal, dtype=float)
+        model = self.model
+        if model.n == 0:
+            raise ReuseError("inverse model has no observations")
+        start = model.X_normalised[nearest_effect_index(model.Y, goal)].copy()
+        res = minimize(
+            self._objective(goal), start, jac=self.gradient == "analytic", method="L-BFGS-B",
+            bounds=[(0.0, 1.0)] * model.dim,
+            options={"maxiter": self.maxiter, "ftol": self.ftol, "gtol": self.gtol},
+        )
+        self.last_result = res
+        return np.clip(res.x, 0.0, 1.0)
+
+    def infer(self, goal) -> np.ndarray:
+        """Raw motor command (d,) expected to produce ``goal``."""
+        return self.model.denormalise(self.infer_normalised(goal))
+
+
+class NearestNeighbourInverse:
+    """Test inverse model: nearest observed effect, over the first t observations."""
+
+    def fit(self, X, Y) -> "NearestNeighbourInverse":
+        self.X = np.asarray(X, dtype=float)
+        self.Y = np.asarray(Y, dtype=float)
+        if self.X.shape[0] != self.Y.shape[0] or self.X.shape[0] == 0:
+            raise ReuseError(f"nearest-neighbour inverse needs matching non-empty X {self.X.shape}"
+                             f" and Y {self.Y.shape}")
+        return self
+
+    def neighbour_index(self, goals) -> np.ndarray:
+        """Index of the nearest effect for each goal (m, p) -> (m,)."""
+        g = np.atleast_2d(np.asarray(goals, dtype=float))
+        d2 = ((g[:, None, :] - self.Y[None, :, :]) ** 2).sum(-1)
+        return np.argmin(d2, axis=1)
+
+    def predict(self, goals) -> np.ndarray:
+        """Commands (m, d) for goals (m, p)."""
+        return self.X[self.neighbour_index(goals)]

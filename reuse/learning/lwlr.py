@@ -1,0 +1,211 @@
+"""LWLR forward model (paper section IV-A, SPEC section 5).
+
+Motor commands are normalised to [0, 1]^d. For a query x_q: the k = 2 d + 1 nearest
+observations (all of them when fewer), sigma = mean distance of those k, weights
+w = exp(-d^2 / sigma^2), an affine local model (column of ones, uncentred normalised
+coordinates) and beta = pinv(X^T W X) X^T W Y; the prediction is [1, x_q] . beta.
+
+Neighbour search, chosen by measurement (n = 1000, d = 26, one core, numpy 2.4):
+  * brute force by expansion |x|^2 - 2 X x_q + |x_q|^2 (one gemv) + argpartition: ~10 us;
+  * brute force by explicit differences: ~35 us;
+  * scipy cKDTree query: ~26 us, plus ~160 us per rebuild (a KD-tree does not prune in 26-D).
+So the model keeps a growing, preallocated array of normalised commands and their squared
+norms (amortised O(1) append, nothing rebuilt per query) and selects neighbours with one
+matrix-vector product and a partial sort. Distances of the chosen k are then recomputed
+from explicit differences, so the weights carry no cancellation error.
+
+Solving: the paper's pinv costs ~115 us for a 27 x 27 system; a Cholesky factorisation
+with LAPACK's condition estimate costs ~14 us. When X^T W X is well conditioned
+(reciprocal condition > 1e-10) both give the same beta to ~cond * eps, so the Cholesky
+solution is used; otherwise the explicit pinv (the paper's definition) is used.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import lapack
+
+from ..errors import ReuseError
+
+RCOND_CHOLESKY = 1e-10
+_dpotrf, _dpocon, _dpotrs = lapack.dpotrf, lapack.dpocon, lapack.dpotrs
+
+
+def _solve_psd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """pinv(a) @ b for the symmetric PSD normal matrix a (entries >= 0, see below)."""
+    c, info = _dpotrf(a, lower=0, clean=0)
+    if info == 0:
+        # a = Xa^T W Xa with Xa >= 0 and W > 0, so its 1-norm is its largest column sum
+        rc, info2 = _dpocon(c, a.sum(0).max())
+        if info2 == 0 and rc > RCOND_CHOLESKY:
+            x, info3 = _dpotrs(c, b)
+            if info3 == 0:
+                return x
+    return np.linalg.pinv(a) @ b
+
+
+class LWLRForwardModel:
+    """Locally weighted linear regression, estimator shaped: fit / update / predict.
+
+    Parameters are raw motor bounds (d, 2); X passed to fit/update/predict is raw motor
+    values, Y raw effects. ``k`` defaults to 2 d + 1.
+    """
+
+    def __init__(self, motor_bounds, k: int | None = None, capacity: int = 1024):
+        b = np.asarray(motor_bounds, dtype=float)
+        if b.ndim != 2 or b.shape[1] != 2 or np.any(b[:, 1] <= b[:, 0]):
+            raise ReuseError(f"motor_bounds has shape {b.shape}, expected (d, 2) with lo < hi")
+        self.bounds = b
+        self.dim = b.shape[0]
+        self.k = 2 * self.dim + 1 if k is None else int(k)
+        if self.k < 1:
+            raise ReuseError(f"LWLR k = {self.k}, expected a positive integer")
+        self._lo, self._span = b[:, 0], b[:, 1] - b[:, 0]
+        self._capacity = max(int(capacity), 1)
+        self._xa = np.empty((self._capacity, self.dim + 1))  # [1, normalised x]
+        self._sq = np.empty(self._capacity)
+        self._y = None
+        self._v = np.zeros(self.dim + 1)  # scratch [0, -2 q] for the neighbour gemv
+        self.n = 0
+
+    # -- data ---------------------------------------------------------------------------
+    def normalise(self, x) -> np.ndarray:
+        return (np.asarray(x, dtype=float) - self._lo) / self._span
+
+    def denormalise(self, xn) -> np.ndarray:
+        """Raw command, clipped to the bounds (lo + 1 * span can round past hi)."""
+        x = self._lo + np.asarray(xn, dtype=float) * self._span
+        return np.clip(x, self.bounds[:, 0], self.bounds[:, 1])
+
+    def _grow(self, need: int) -> None:
+        if need <= self._capacity:
+            return
+        cap = self._capacity
+        while cap < need:
+            cap *= 2
+        for name in ("_xa", "_sq", "_y"):
+            old = getattr(self, name)
+            if old is None:
+                continue
+            new = np.empty((cap,) + old.shape[1:])
+            new[: self.n] = old[: self.n]
+            setattr(self, name, new)
+        self._capacity = cap
+
+    def update(self, x, y) -> "LWLRForwardModel":
+        """Add one observation (raw command x (d,), effect y (p,))."""
+        return self.update_many(np.atleast_2d(x), np.atleast_2d(y))
+
+    def update_many(self, X, Y) -> "LWLRForwardModel":
+        X = np.asarray(X, dtype=float)
+        Y = np.asarray(Y, dtype=float)
+        if X.ndim != 2 or X.shape[1] != self.dim:
+            raise ReuseError(f"LWLR got commands of shape {X.shape}, expected (n, {self.dim})")
+        if Y.ndim != 2 or Y.shape[0] != X.shape[0]:
+            raise ReuseError(f"LWLR got effects of shape {Y.shape}, expected ({X.shape[0]}, p)")
+        if self._y is None:
+            self._y = np.empty((self._capacity, Y.shape[1]))
+        elif Y.shape[1] != self._y.shape[1]:
+            raise ReuseError(f"LWLR effect dimension {Y.shape[1]}, expected {self._y.shape[1]}")
+        m = X.shape[0]
+        self._grow(self.n + m)
+        xn = self.normalise(X)
+        self._xa[self.n: self.n + m, 0] = 1.0
+        self._xa[self.n: self.n + m, 1:] = xn
+        self._sq[self.n: self.n + m] = np.einsum("ij,ij->i", xn, xn)
+        self._y[self.n: self.n + m] = Y
+        self.n += m
+        return self
+
+    def fit(self, X, Y) -> "LWLRForwardModel":
+        self.n = 0
+        self._y = None
+        return self.update_many(X, Y)
+
+    @property
+    def X_normalised(self) -> np.ndarray:
+        return self._xa[: self.n, 1:]
+
+    @property
+    def Y(self) -> np.ndarray:
+        return self._y[: self.n] if self._y is not None else np.empty((0, 0))
+
+    # -- prediction ---------------------------------------------------------------------
+    def _neighbours(self, qn: np.ndarray) -> np.ndarray:
+        n = self.n
+        if n <= self.k:
+            return np.arange(n)
+        # |x_k - q|^2 - |q|^2 = |x_k|^2 - 2 x_k . q, as one gemv on the [1, x] rows
+        v = self._v
+        np.multiply(qn, -2.0, out=v[1:])
+        d2 = self._xa[:n] @ v
+        d2 += self._sq[:n]
+        return np.argpartition(d2, self.k - 1)[: self.k]
+
+    def _fit_at(self, qn: np.ndarray, with_z: bool):
+        """The local affine fit at normalised query qn (the hot path: kept to few numpy calls).
+
+        Returns (aq, xa, diff, d2, dist, sigma, w, y, beta, z) with aq = [1, qn] and
+        z = pinv(A) aq (only when with_z; needed by the Jacobian).
+        """
+        if self.n == 0:
+            raise ReuseError("LWLR has no observations; call fit or update first")
+        idx = self._neighbours(qn)
+        xa = self._xa[idx]  # (k, d + 1), first column ones
+        diff = xa[:, 1:] - qn
+        d2 = np.einsum("ij,ij->i", diff, diff)
+        dist = np.sqrt(d2)
+        sigma = dist.sum() / dist.size
+        w = np.exp(d2 * (-1.0 / (sigma * sigma))) if sigma > 0 else np.ones_like(d2)
+        y = self._y[idx]
+        xw = xa * w[:, None]
+        aq = np.empty(self.dim + 1)
+        aq[0] = 1.0
+        aq[1:] = qn
+        p = y.shape[1]
+        rhs = np.empty((self.dim + 1, p + 1 if with_z else p))
+        rhs[:, :p] = xw.T @ y
+        if with_z:
+            rhs[:, p] = aq
+        sol = _solve_psd(xa.T @ xw, rhs)
+        return aq, xa, diff, d2, dist, sigma, w, y, sol[:, :p], (sol[:, p] if with_z else None)
+
+    def predict_normalised(self, qn) -> np.ndarray:
+        """Prediction (p,) at one normalised query (d,)."""
+        qn = np.asarray(qn, dtype=float)
+        aq, *_, beta, _ = self._fit_at(qn, with_z=False)
+        return aq @ beta
+
+    def predict(self, X) -> np.ndarray:
+        """Predicted effects for raw commands X (d,) -> (p,) or (m, d) -> (m, p)."""
+        X = np.asarray(X, dtype=float)
+        single = X.ndim == 1
+        Xn = self.normalise(np.atleast_2d(X))
+        if Xn.shape[1] != self.dim:
+            raise ReuseError(f"LWLR query has {Xn.shape[1]} values, expected {self.dim}")
+        out = np.array([self.predict_normalised(q) for q in Xn])
+        return out[0] if single else out
+
+    def predict_with_jacobian(self, qn) -> tuple[np.ndarray, np.ndarray]:
+        """(prediction (p,), d prediction / d qn (p, d)) at a normalised query.
+
+        Exact derivative for a fixed neighbour set (piecewise constant in qn; the prediction
+        jumps where it changes): the weights and sigma vary with qn. With A = Xa^T W Xa and
+        beta = A^-1 Xa^T W Y, d beta = A^-1 sum_k dw_k a_k r_k^T (residuals r_k = y_k - a_k^T beta),
+        so d pred = beta_x^T + sum_k c_k r_k dw_k^T with c_k = a_q^T A^-1 a_k. For
+        w_k = exp(-d_k^2 / s^2) and diff_k = x_k - q: dw_k = w_k (2 diff_k / s^2 + 2 d_k^2 ds / s^3),
+        ds = -mean_k(diff_k / d_k).
+        """
+        qn = np.asarray(qn, dtype=float)
+        aq, xa, diff, d2, dist, sigma, w, y, beta, z = self._fit_at(qn, with_z=True)
+        pred = aq @ beta
+        jac = beta[1:].T.copy()
+        if sigma <= 0 or dist.size < 2:
+            return pred, jac
+        inv_dist = np.divide(1.0, dist, out=np.zeros_like(dist), where=dist > 0)
+        dsigma = (diff.T @ inv_dist) * (-1.0 / dist.size)
+        g = (y - xa @ beta) * ((xa @ z) * w)[:, None]  # (k, p): r_k c_k w_k
+        inv_s2 = 1.0 / (sigma * sigma)
+        jac += (2.0 * inv_s2) * (g.T @ diff)
+        jac += np.outer((2.0 * inv_s2 / sigma) * (g.T @ d2), dsigma)
+        return pred, jac

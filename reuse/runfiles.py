@@ -1,0 +1,366 @@
+"""Run files: Parquet tables with a versioned schema and provenance metadata (docs/SCHEMAS.md).
+
+Three schemas, all at version 1: ``run`` (one row per interaction of EXPLORE / REUSE or a
+hardware replay), ``bins`` (TRANSFER output) and ``evaluation`` (e(t) and coverage). Every file
+carries the metadata key ``reuse`` (a JSON object: schema, schema_version, kind, task, params,
+seed, backend, code_version, inputs {path: sha256}, created_utc, plus schema extras).
+
+Writers build the table from plain arrays and replace the target atomically (temp file in the
+same folder, fsync, os.replace). Readers check everything a later stage relies on and raise
+RunFileError naming the file and the field.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import functools
+import hashlib
+import json
+import subprocess
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from . import __version__
+from .atomic import atomic_path
+from .errors import RunFileError
+
+SCHEMA_VERSION = 1
+METADATA_KEY = b"reuse"
+STRATEGIES = ("motor", "goal-random", "goal-cell", "reuse")
+GOAL_STRATEGIES = ("goal-random", "goal-cell")
+KINDS = {"run": ("explore", "reuse", "replay"), "bins": ("bins",), "evaluation": ("evaluation",)}
+BACKENDS = ("sim", "hardware")
+EFFECT_COLUMNS = ("dx", "dy", "saliency")
+GOAL_COLUMNS = ("goal_dx", "goal_dy", "goal_saliency")
+MARKER_COLUMNS = ("marker_time_s", "marker_x", "marker_y", "marker_z")
+CELL_COLUMNS = ("cell_dx", "cell_dy", "cell_saliency")
+EVALUATION_COLUMNS = ("t", "error_mean", "error_median", "coverage_mm2")
+
+
+def motor_columns(dim: int) -> list[str]:
+    return [f"m{i:02d}" for i in range(dim)]
+
+
+# -- metadata -------------------------------------------------------------------------------
+
+def sha256_file(path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """Package version plus the git commit of the source tree when there is one."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        out = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=12", "HEAD"],
+                             capture_output=True, text=True, timeout=5)
+        commit = out.stdout.strip() if out.returncode == 0 else ""
+    except (OSError, subprocess.SubprocessError):
+        commit = ""
+    return f"{__version__}+g{commit}" if commit else __version__
+
+
+def make_metadata(schema: str, kind: str, *, task: dict | None, params: dict, seed: int | None,
+                  backend: str, inputs=(), **extra) -> dict:
+    """The provenance record stored under the ``reuse`` key of a file."""
+    if kind not in KINDS[schema]:
+        raise ValueError(f"kind {kind!r} is not a {schema} kind")
+    return {
+        "schema": schema,
+        "schema_version": SCHEMA_VERSION,
+        "kind": kind,
+        "task": task,
+        "params": params,
+        "seed": seed,
+        "backend": backend,
+        "code_version": code_version(),
+        "inputs": {str(p): sha256_file(p) for p in inputs},
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        **extra,
+    }
+
+
+def _write(table: pa.Table, meta: dict, path) -> Path:
+    table = table.replace_schema_metadata({METADATA_KEY: json.dumps(meta, sort_keys=True).encode()})
+    path = Path(path)
+    with atomic_path(path, suffix=".parquet.tmp") as tmp:
+        pq.write_table(table, tmp)
+    return path
+
+
+# -- run (explore / reuse / replay) -----------------------------------------------------------
+
+@dataclass
+class Step:
+    """One interaction: what chose the command, the command, and what it did."""
+
+    t: int
+    strategy: str
+    command: np.ndarray
+    effect: np.ndarray
+    truncated: bool
+    goal: np.ndarray | None = None
+    source_row: int | None = None
+    marker: dict | None = None  # {"time_s": [...], "x": [...], "y": [...], "z": [...]}
+
+    def to_json(self) -> dict:
+        return {"t": self.t, "strategy": self.strategy, "command": self.command.tolist(),
+                "effect": self.effect.tolist(), "truncated": self.truncated,
+                "goal": None if self.goal is None else self.goal.tolist(),
+                "source_row": self.source_row, "marker": self.marker}
+
+    @classmethod
+    def from_json(cls, d: dict) -> "Step":
+        return cls(t=int(d["t"]), strategy=d["strategy"], command=np.asarray(d["command"], float),
+                   effect=np.asarray(d["effect"], float), truncated=bool(d["truncated"]),
+                   goal=None if d["goal"] is None else np.asarray(d["goal"], float),
+                   source_row=d["source_row"], marker=d.get("marker"))
+
+
+def run_table(steps: list[Step], motor_dim: int, marker_paths: bool = False) -> pa.Table:
+    n = len(steps)
+    cols: dict[str, pa.Array] = {
+        "t": pa.array([s.t for s in steps], pa.int64()),
+        "strategy": pa.array([s.strategy for s in steps], pa.string()),
+    }
+    X = np.array([s.command for s in steps], float).reshape(n, motor_dim)
+    for i, name in enumerate(motor_columns(motor_dim)):
+        cols[name] = pa.array(X[:, i], pa.float64())
+    Y = np.array([s.effect for s in steps], float).reshape(n, 3)
+    for i, name in enumerate(EFFECT_COLUMNS):
+        cols[name] = pa.array(Y[:, i], pa.float64())
+    for i, name in enumerate(GOAL_COLUMNS):
+        cols[name] = pa.array([None if s.goal is None else float(s.goal[i]) for s in steps], pa.float64())
+    cols["source_row"] = pa.array([s.source_row for s in steps], pa.int64())
+    cols["truncated"] = pa.array([bool(s.truncated) for s in steps], pa.bool_())
+    if marker_paths:
+        for name, key in zip(MARKER_COLUMNS, ("time_s", "x", "y", "z")):
+            cols[name] = pa.array([None if s.marker is None else [float(v) for v in s.marker[key]]
+                                   for s in steps], pa.list_(pa.float64()))
+    return pa.table(cols)
+
+
+def write_run(steps: list[Step], path, meta: dict, motor_dim: int, marker_paths: bool = False) -> Path:
+    return _write(run_table(steps, motor_dim, marker_paths), meta, path)
+
+
+# -- reading and validation -------------------------------------------------------------------
+
+@dataclass
+class Loaded:
+    path: Path
+    table: pa.Table
+    meta: dict
+    columns: dict = field(default_factory=dict)  # name -> numpy array (validated columns)
+
+    @property
+    def n(self) -> int:
+        return self.table.num_rows
+
+
+def _open(path, schema: str) -> tuple[pa.Table, dict]:
+    path = Path(path)
+    try:
+        table = pq.read_table(path)
+    except FileNotFoundError:
+        raise RunFileError(f"{path}: no such file") from None
+    except (OSError, pa.ArrowException) as exc:
+        raise RunFileError(f"{path}: not a readable Parquet file ({exc})") from None
+    raw = (table.schema.metadata or {}).get(METADATA_KEY)
+    if raw is None:
+        raise RunFileError(f"{path}: metadata key 'reuse' is missing, expected a reuse {schema} file")
+    try:
+        meta = json.loads(raw)
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise RunFileError(f"{path}: metadata 'reuse' is not valid JSON") from None
+    if not isinstance(meta, dict):
+        raise RunFileError(f"{path}: metadata 'reuse' must be a JSON object")
+    if meta.get("schema") != schema:
+        raise RunFileError(f"{path}: metadata field 'schema' is {meta.get('schema')!r}, expected {schema!r}")
+    if meta.get("schema_version") != SCHEMA_VERSION:
+        raise RunFileError(f"{path}: metadata field 'schema_version' is {meta.get('schema_version')!r}, "
+                           f"expected {SCHEMA_VERSION}")
+    if meta.get("kind") not in KINDS[schema]:
+        raise RunFileError(f"{path}: metadata field 'kind' is {meta.get('kind')!r}, expected one of "
+                           f"{list(KINDS[schema])}")
+    for key in ("task", "params", "seed", "backend", "code_version", "inputs", "created_utc"):
+        if key not in meta:
+            raise RunFileError(f"{path}: metadata field '{key}' is missing")
+    if meta["backend"] not in BACKENDS:
+        raise RunFileError(f"{path}: metadata field 'backend' is {meta['backend']!r}, expected one of "
+                           f"{list(BACKENDS)}")
+    if not isinstance(meta["params"], dict):
+        raise RunFileError(f"{path}: metadata field 'params' must be a JSON object")
+    return table, meta
+
+
+_TYPES = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(), "string": pa.string()}
+
+
+def _column(path, table: pa.Table, name: str, kind: str, nullable: bool = False) -> np.ndarray:
+    if name not in table.column_names:
+        raise RunFileError(f"{path}: column '{name}' is missing (expected {_TYPES[kind]})")
+    col = table.column(name)
+    if col.type != _TYPES[kind]:
+        raise RunFileError(f"{path}: column '{name}' has type {col.type}, expected {_TYPES[kind]}")
+    nulls = col.is_null()
+    if not nullable and col.null_count:
+        row = int(np.flatnonzero(nulls.to_numpy(zero_copy_only=False))[0])
+        raise RunFileError(f"{path}: column '{name}' row {row} is null, expected a value")
+    if kind == "float":
+        values = col.to_numpy(zero_copy_only=False).astype(float)  # nulls -> NaN
+        bad = ~np.isfinite(values) & ~nulls.to_numpy(zero_copy_only=False)
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise RunFileError(f"{path}: column '{name}' row {row} is {values[row]}, expected a finite number")
+        return values
+    if kind == "int" and nullable:
+        return np.array([-1 if v is None else v for v in col.to_pylist()], dtype=np.int64)
+    if kind == "string":
+        return np.array(col.to_pylist(), dtype=object)
+    return col.to_numpy(zero_copy_only=False)
+
+
+def _motor_dim(path, table: pa.Table, expected: int | None) -> int:
+    names = [c for c in table.column_names if len(c) == 3 and c[0] == "m" and c[1:].isdigit()]
+    dim = len(names)
+    if names != motor_columns(dim):
+        raise RunFileError(f"{path}: motor columns {names[:3]}... are not m00..m{dim - 1:02d} in order")
+    if dim == 0:
+        raise RunFileError(f"{path}: column 'm00' is missing (expected motor columns m00..)")
+    if expected is not None and dim != expected:
+        raise RunFileError(f"{path}: motor dimension is {dim} (m00..m{dim - 1:02d}), expected {expected} "
+                           f"(m00..m{expected - 1:02d}) as in the target motor space")
+    return dim
+
+
+def read_run(path, motor_dim: int | None = None) -> Loaded:
+    """Validated run file; ``columns`` holds commands (n, d), effects (n, 3), goals, etc."""
+    table, meta = _open(path, "run")
+    dim = _motor_dim(path, table, motor_dim)
+    n = table.num_rows
+    t = _column(path, table, "t", "int")
+    if not np.array_equal(t, np.arange(n)):
+        row = int(np.flatnonzero(t != np.arange(n))[0])
+        raise RunFileError(f"{path}: column 't' row {row} is {t[row]}, expected {row} (rows 0..n-1 in order)")
+    strategy = _column(path, table, "strategy", "string")
+    bad = [i for i, s in enumerate(strategy) if s not in STRATEGIES]
+    if bad:
+        raise RunFileError(f"{path}: column 'strategy' row {bad[0]} is {strategy[bad[0]]!r}, expected one of "
+                           f"{list(STRATEGIES)}")
+    commands = np.column_stack([_column(path, table, c, "float") for c in motor_columns(dim)]) \
+        if n else np.empty((0, dim))
+    effects = np.column_stack([_column(path, table, c, "float") for c in EFFECT_COLUMNS]) \
+        if n else np.empty((0, 3))
+    goals = np.column_stack([_column(path, table, c, "float", nullable=True) for c in GOAL_COLUMNS]) \
+        if n else np.empty((0, 3))
+    is_goal = np.isin(strategy, GOAL_STRATEGIES)
+    for i, c in enumerate(GOAL_COLUMNS):
+        wrong = np.flatnonzero(np.isnan(goals[:, i]) == is_goal)
+        if wrong.size:
+            r = wrong[0]
+            raise RunFileError(f"{path}: column '{c}' row {r} is {'null' if is_goal[r] else goals[r, i]}, "
+                               f"expected {'a goal' if is_goal[r] else 'null'} for strategy {strategy[r]!r}")
+    source_row = _column(path, table, "source_row", "int", nullable=True)
+    is_reuse = strategy == "reuse"
+    wrong = np.flatnonzero((source_row < 0) == is_reuse)
+    if wrong.size:
+        r = wrong[0]
+        raise RunFileError(f"{path}: column 'source_row' row {r} is "
+                           f"{'null' if is_reuse[r] else source_row[r]}, expected "
+                           f"{'a row index' if is_reuse[r] else 'null'} for strategy {strategy[r]!r}")
+    truncated = _column(path, table, "truncated", "bool")
+    cols = {"t": t, "strategy": strategy, "commands": commands, "effects": effects, "goals": goals,
+            "source_row": source_row, "truncated": truncated}
+    present = [c for c in MARKER_COLUMNS if c in table.column_names]
+    if present and len(present) != len(MARKER_COLUMNS):
+        missing = sorted(set(MARKER_COLUMNS) - set(present))[0]
+        raise RunFileError(f"{path}: column '{missing}' is missing (marker path columns come together)")
+    return Loaded(Path(path), table, meta, cols)
+
+
+def read_steps(path, motor_dim: int | None = None) -> list[Step]:
+    """Run file back to Step records (marker paths included when present)."""
+    run = read_run(path, motor_dim)
+    c = run.columns
+    markers = None
+    if "marker_x" in run.table.column_names:
+        markers = {k: run.table.column(n).to_pylist() for k, n in zip(("time_s", "x", "y", "z"), MARKER_COLUMNS)}
+    return [Step(t=int(c["t"][i]), strategy=str(c["strategy"][i]), command=c["commands"][i].copy(),
+                 effect=c["effects"][i].copy(), truncated=bool(c["truncated"][i]),
+                 goal=None if np.isnan(c["goals"][i, 0]) else c["goals"][i].copy(),
+                 source_row=None if c["source_row"][i] < 0 else int(c["source_row"][i]),
+                 marker=None if markers is None or markers["x"][i] is None
+                 else {k: markers[k][i] for k in markers})
+            for i in range(run.n)]
+
+
+# -- bins -----------------------------------------------------------------------------------
+
+def write_bins(bin_id, cells, source_row, commands, path, meta: dict) -> Path:
+    commands = np.asarray(commands, float)
+    cells = np.asarray(cells, np.int64).reshape(-1, 3)
+    cols = {"bin_id": pa.array(np.asarray(bin_id, np.int64), pa.int64())}
+    for i, name in enumerate(CELL_COLUMNS):
+        cols[name] = pa.array(cells[:, i], pa.int64())
+    cols["source_row"] = pa.array(np.asarray(source_row, np.int64), pa.int64())
+    for i, name in enumerate(motor_columns(commands.shape[1])):
+        cols[name] = pa.array(commands[:, i], pa.float64())
+    return _write(pa.table(cols), meta, path)
+
+
+def read_bins(path, motor_dim: int | None = None) -> Loaded:
+    table, meta = _open(path, "bins")
+    dim = _motor_dim(path, table, motor_dim)
+    cols = {name: _column(path, table, name, "int") for name in ("bin_id",) + CELL_COLUMNS + ("source_row",)}
+    for name in CELL_COLUMNS + ("source_row", "bin_id"):
+        neg = np.flatnonzero(cols[name] < 0)
+        if neg.size:
+            raise RunFileError(f"{path}: column '{name}' row {neg[0]} is {cols[name][neg[0]]}, "
+                               f"expected a non-negative integer")
+    dup = np.flatnonzero(np.diff(np.sort(cols["source_row"])) == 0)
+    if dup.size:
+        raise RunFileError(f"{path}: column 'source_row' holds {np.sort(cols['source_row'])[dup[0]]} twice, "
+                           f"expected each source row in one bin")
+    n = table.num_rows
+    cols["commands"] = np.column_stack([_column(path, table, c, "float") for c in motor_columns(dim)]) \
+        if n else np.empty((0, dim))
+    return Loaded(Path(path), table, meta, cols)
+
+
+# -- evaluation -----------------------------------------------------------------------------
+
+def write_evaluation(t, error_mean, error_median, coverage_mm2, path, meta: dict) -> Path:
+    if "test_goals" not in meta:
+        raise ValueError("evaluation metadata needs test_goals")
+    table = pa.table({
+        "t": pa.array(np.asarray(t, np.int64), pa.int64()),
+        "error_mean": pa.array(np.asarray(error_mean, float), pa.float64()),
+        "error_median": pa.array(np.asarray(error_median, float), pa.float64()),
+        "coverage_mm2": pa.array(np.asarray(coverage_mm2, float), pa.float64()),
+    })
+    return _write(table, meta, path)
+
+
+def read_evaluation(path) -> Loaded:
+    table, meta = _open(path, "evaluation")
+    cols = {"t": _column(path, table, "t", "int")}
+    for name in EVALUATION_COLUMNS[1:]:
+        cols[name] = _column(path, table, name, "float")
+    goals = meta.get("test_goals")
+    try:
+        g = np.asarray(goals, dtype=float)
+    except (TypeError, ValueError):
+        g = np.empty(0)
+    if g.ndim != 2 or g.shape[1] != 3 or not np.all(np.isfinite(g)):
+        raise RunFileError(f"{path}: metadata field 'test_goals' must be a list of [dx, dy, saliency] goals")
+    cols["test_goals"] = g
+    return Loaded(Path(path), table, meta, cols)

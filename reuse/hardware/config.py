@@ -46,6 +46,7 @@ DEFAULTS = {
         "approach_speed_deg_s": 30.0,
         "start_tolerance_deg": 2.0,
         "settle_s": 0.2,
+        "max_following_error_deg": 25.0,
         "hold_between_interactions": True,
     },
     "capture": {
@@ -248,6 +249,8 @@ def validate(data: dict | None, source: str = "hardware config") -> HardwareConf
                                                1, 200)
     control["start_tolerance_deg"] = c.number("control.start_tolerance_deg", control["start_tolerance_deg"], 0.3, 30)
     control["settle_s"] = c.number("control.settle_s", control["settle_s"], 0, 10)
+    control["max_following_error_deg"] = c.number("control.max_following_error_deg",
+                                                   control["max_following_error_deg"], 1, 300)
     c.boolean("control.hold_between_interactions", control["hold_between_interactions"])
 
     c.string("capture.source", capture["source"], CAPTURE_SOURCES)

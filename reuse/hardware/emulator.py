@@ -12,7 +12,8 @@ the moving speed register (0 = the model's no-load speed), stopping inside the c
 margin. Time is wall-clock time, so a trajectory played at 100 Hz sees realistic lag.
 
 Faults are armed per servo and fire after a given number of instruction packets addressed to
-that servo: reply faults (drop, corrupt checksum, truncate, leading noise bytes) affect the
+that servo: reply faults (drop, corrupt checksum, truncate, leading noise bytes; garble = the
+instruction arrives corrupted, so the servo answers with its checksum error bit) affect the
 next `count` replies; condition faults (overload, overheat, voltage) set the condition, its
 error bit and, per the alarm shutdown register, switch the torque off.
 """
@@ -37,7 +38,7 @@ INST_PING, INST_READ, INST_WRITE, INST_REG_WRITE, INST_ACTION, INST_RESET = 1, 2
 INST_SYNC_WRITE, INST_BULK_READ = 0x83, 0x92
 STALE_PARTIAL_S = 0.010  # a half-received packet older than this is line noise: drop it
 
-REPLY_FAULTS = ("drop", "corrupt", "truncate", "noise")
+REPLY_FAULTS = ("drop", "corrupt", "truncate", "noise", "garble")
 CONDITION_FAULTS = ("overload", "overheat", "voltage")
 FAULT_KINDS = REPLY_FAULTS + CONDITION_FAULTS
 DEFAULT_IDS = (1, 2, 3, 4, 5, 6)
@@ -337,6 +338,10 @@ class ServoBus:
         if servo is None:
             return []
         self._fire_faults(servo)
+        pending = self._reply_faults.get(ident)
+        if ok and pending and pending[0] == "garble":
+            pending.pop(0)
+            ok = False
         data, error = b"", 0
         if not ok:
             error = ct.ERR_CHECKSUM

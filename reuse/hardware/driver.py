@@ -1,0 +1,411 @@
+"""The arm on a Dynamixel Protocol 1.0 bus, driven through dynamixel-sdk.
+
+`ArmDriver.open()` pings IDs 1-6, checks their model numbers and configures them (return delay,
+compliance, torque limits, angle limits = soft limits). `play(time_s, q_deg)` runs a joint
+trajectory at the control rate: per cycle one GroupSyncWrite of goal position + moving speed,
+then one READ of the present position of each servo (RX firmware has no bulk read), logging
+(time, commanded, measured) per servo.
+
+Safety: commands are clamped to the soft limits; a timed-out or corrupt reply is retried once
+(and counted); a servo error bit, a second failure, a following error beyond the configured
+bound or Ctrl-C switches the torque off on every servo before the error propagates.
+"""
+
+from __future__ import annotations
+
+import math
+import select
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from dynamixel_sdk import (COMM_RX_CORRUPT, COMM_RX_TIMEOUT, COMM_SUCCESS, GroupSyncWrite,
+                           PacketHandler, PortHandler)
+
+from . import control_table as ct
+from .config import HardwareConfig
+from ..errors import ReuseError
+
+BROADCAST_ID = 0xFE
+PROTOCOL = 1.0
+
+
+class HardwareError(ReuseError):
+    """The arm or its bus failed; the torque is already off when this is raised."""
+
+
+class BusError(HardwareError):
+    pass
+
+
+class ServoError(HardwareError):
+    """A status packet carried error bits: names the servo, its joint and each bit."""
+
+    def __init__(self, servo_id: int, joint: int, error: int, context: str = ""):
+        self.servo_id, self.joint, self.error = servo_id, joint, error
+        self.bits = ct.error_names(error)
+        where = f" {context}" if context else ""
+        super().__init__(f"servo {servo_id} (joint {joint}) reported {' + '.join(self.bits)} error "
+                         f"(status error byte 0x{error:02x}){where}; torque switched off on all servos")
+
+
+class _Port(PortHandler):
+    """dynamixel-sdk's PortHandler, waiting in select() instead of spinning on a zero-timeout
+    read (keeps a CPU free on small machines), with an optional lower bound on the packet
+    timeout (tests widen it so a loaded machine cannot fake a dropped reply)."""
+
+    def __init__(self, port_name: str, min_timeout_ms: float | None = None):
+        super().__init__(port_name)
+        self.min_timeout_ms = min_timeout_ms
+
+    def setPacketTimeout(self, packet_length):
+        super().setPacketTimeout(packet_length)
+        if self.min_timeout_ms is not None:
+            self.packet_timeout = max(self.packet_timeout, self.min_timeout_ms)
+
+    def readPort(self, length):
+        data = self.ser.read(length)
+        if not data:
+            left_ms = self.packet_timeout - self.getTimeSinceStart()
+            if left_ms > 0:
+                select.select([self.ser.fileno()], [], [], min(left_ms, 5.0) / 1000.0)
+                data = self.ser.read(length)
+        return data
+
+
+@dataclass
+class JointLog:
+    """What one played trajectory did, per cycle k and servo j (degrees, seconds from start)."""
+
+    time_s: np.ndarray            # (T,) scheduled time of cycle k
+    cycle_start_s: np.ndarray     # (T,) actual start of cycle k
+    cycle_work_s: np.ndarray      # (T,) sync write + six reads
+    read_time_s: np.ndarray       # (T, 6) mid-point of each servo's READ
+    commanded_deg: np.ndarray     # (T, 6) after soft-limit clamping
+    measured_deg: np.ndarray      # (T, 6)
+    commanded_ticks: np.ndarray   # (T, 6)
+    measured_ticks: np.ndarray    # (T, 6)
+    speed_units: np.ndarray       # (T, 6) moving speed written with each goal
+    retries: int = 0
+    overruns: int = 0             # cycles that started more than one period late
+    skipped: int = 0              # samples skipped to stay in real time after an overrun
+    clamped_samples: int = 0
+    start_perf_s: float = 0.0     # time.perf_counter() at the start, to align live capture
+    stats: dict = field(default_factory=dict)
+
+    def tracking_error_deg(self) -> np.ndarray:
+        return self.measured_deg - self.commanded_deg
+
+    def arrays(self) -> dict:
+        return {k: getattr(self, k) for k in (
+            "time_s", "cycle_start_s", "cycle_work_s", "read_time_s", "commanded_deg",
+            "measured_deg", "commanded_ticks", "measured_ticks", "speed_units")}
+
+    def summary(self) -> dict:
+        err = np.abs(self.tracking_error_deg())
+        period = np.diff(self.cycle_start_s)
+        return {"cycles": int(len(self.time_s)), "retries": int(self.retries), "overruns": int(self.overruns),
+                "skipped": int(self.skipped),
+                "clamped_samples": int(self.clamped_samples),
+                "max_tracking_error_deg": float(err.max()) if err.size else 0.0,
+                "rms_tracking_error_deg": float(np.sqrt((err ** 2).mean())) if err.size else 0.0,
+                "cycle_work_p50_ms": float(np.percentile(self.cycle_work_s, 50) * 1e3) if err.size else 0.0,
+                "cycle_work_p99_ms": float(np.percentile(self.cycle_work_s, 99) * 1e3) if err.size else 0.0,
+                "period_p99_ms": float(np.percentile(period, 99) * 1e3) if period.size else 0.0,
+                **{k: int(v) for k, v in self.stats.items()}}
+
+
+def speed_profile(q_deg: np.ndarray, rate_hz: float, factor: float, min_units: int) -> np.ndarray:
+    """Moving speed per sample: `factor` x the faster of the neighbouring segments' speeds."""
+    step = np.abs(np.diff(q_deg, axis=0)) * rate_hz  # deg/s between samples
+    zero = np.zeros((1, q_deg.shape[1]))
+    v = np.maximum(np.vstack([zero, step]), np.vstack([step, zero]))
+    units = np.ceil(factor * ct.speed_units(v))
+    return np.clip(units, min_units, ct.SPEED_MAX_UNITS).astype(np.int64)
+
+
+class ArmDriver:
+    """The six-servo arm. Use as a context manager: the torque is off when it exits."""
+
+    def __init__(self, config: HardwareConfig, port: str | None = None,
+                 packet_timeout_ms: float | None = None):
+        self.config = config.with_port(port)
+        self.port_name = self.config.port
+        timeout = packet_timeout_ms if packet_timeout_ms is not None else self.config.packet_timeout_ms
+        self.port = _Port(self.port_name, timeout)
+        self.ph = PacketHandler(PROTOCOL)
+        self.ids = list(self.config.ids)
+        self.jm = self.config.joint_map
+        self.soft = self.config.soft_limits_deg
+        self.rate_hz = float(self.config.control["rate_hz"])
+        self.level = self.config.servos["status_return_level"]
+        self.stats = {"retries": 0, "timeouts": 0, "corrupt": 0, "servo_checksum": 0}
+        self.is_open = False
+        self.torque_enabled = False
+        self.models: list[int] = []
+        self._sync = GroupSyncWrite(self.port, self.ph, ct.GOAL_POSITION, 4)
+
+    # -- lifecycle ----------------------------------------------------------------------
+    def open(self) -> "ArmDriver":
+        try:
+            self.port.openPort()
+        except Exception as exc:  # serial.SerialException, OSError
+            raise HardwareError(f"cannot open serial port {self.port_name} (bus.port in {self.config.source} "
+                                f"or --port): {exc}") from None
+        if not self.port.setBaudRate(self.config.baud_rate):
+            self.port.closePort()
+            raise HardwareError(f"{self.port_name}: baud rate {self.config.baud_rate} not supported")
+        self.is_open = True
+        try:
+            self._check_models()
+            self.configure()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def close(self) -> None:
+        if not self.is_open:
+            return
+        self.torque_off()
+        try:
+            self.port.closePort()
+        finally:
+            self.is_open = False
+
+    def __enter__(self):
+        return self.open() if not self.is_open else self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _joint(self, servo_id: int) -> int:
+        return self.ids.index(servo_id) + 1
+
+    def _check_models(self) -> None:
+        expected = self.config.models
+        self.models = []
+        for j, servo_id in enumerate(self.ids):
+            model = None
+            for attempt in range(2):
+                number, result, error = self.ph.ping(self.port, servo_id)
+                if result == COMM_SUCCESS:
+                    model = number
+                    break
+                self._count(result, attempt)
+            if model is None:
+                raise BusError(f"no servo answers ID {servo_id} (joint {j + 1}) on {self.port_name} at "
+                               f"{self.config.baud_rate} baud: check power, wiring and IDs "
+                               f"(docs/hardware.md, first-time servo setup)")
+            if model != expected[j]:
+                name = ct.MODELS[expected[j]].name
+                raise HardwareError(f"servo {servo_id} (joint {j + 1}) reports model number {model}, expected "
+                                    f"{expected[j]} ({name}) per servos.models[{j}] in {self.config.source}")
+            self.models.append(model)
+
+    def configure(self) -> None:
+        """Return delay, status return level, angle limits, compliance, torque limits."""
+        s = self.config.servos
+        self.torque_off()
+        cw, ccw = self.jm.limit_ticks(self.soft)
+        for j, servo_id in enumerate(self.ids):
+            # The level first, without waiting for a reply we may or may not get.
+            self.ph.write1ByteTxOnly(self.port, servo_id, ct.STATUS_RETURN_LEVEL, self.level)
+            time.sleep(0.002)
+            self.port.clearPort()
+            self._ensure(servo_id, ct.RETURN_DELAY, 1, s["return_delay_us"] // 2)  # EEPROM: write if changed
+            self._ensure(servo_id, ct.CW_ANGLE_LIMIT, 2, int(cw[j]))
+            self._ensure(servo_id, ct.CCW_ANGLE_LIMIT, 2, int(ccw[j]))
+            m, sl = s["compliance_margin"], s["compliance_slope"]
+            self._write(servo_id, ct.CW_COMPLIANCE_MARGIN, bytes([m, m, sl, sl]))
+            torque = ct.percent_to_torque(s["torque_limit_pct"][j])
+            self._write(servo_id, ct.TORQUE_LIMIT, bytes([torque & 0xFF, torque >> 8]))
+
+    # -- transactions -------------------------------------------------------------------
+    def _count(self, result: int, attempt: int, servo_checksum: bool = False) -> str:
+        if servo_checksum:
+            kind = "servo_checksum"
+        elif result == COMM_RX_TIMEOUT:
+            kind = "timeouts"
+        else:
+            kind = "corrupt"
+        self.stats[kind] += 1
+        if attempt == 0:
+            self.stats["retries"] += 1
+        return {"timeouts": "no status packet (timeout)", "corrupt": "corrupt status packet",
+                "servo_checksum": "servo saw a corrupt instruction (checksum error bit)"}[kind]
+
+    def _read(self, servo_id: int, addr: int, length: int, what: str) -> int:
+        problem = ""
+        for attempt in range(2):
+            data, result, error = self.ph.readTxRx(self.port, servo_id, addr, length)
+            if result == COMM_SUCCESS and not error & ct.ERR_CHECKSUM:
+                if error:
+                    self._fail(ServoError(servo_id, self._joint(servo_id), error, f"while reading {what}"))
+                if len(data) == length:
+                    return data[0] | (data[1] << 8) if length == 2 else data[0]
+                result = COMM_RX_CORRUPT
+            problem = self._count(result, attempt, result == COMM_SUCCESS)
+        self._fail(BusError(f"servo {servo_id} (joint {self._joint(servo_id)}): {problem} reading {what} "
+                            f"on {self.port_name}, after 1 retry; torque switched off on all servos"))
+
+    def _write(self, servo_id: int, addr: int, data: bytes) -> None:
+        if self.level < 2:
+            self.ph.writeTxOnly(self.port, servo_id, addr, len(data), list(data))
+            return
+        problem = ""
+        for attempt in range(2):
+            result, error = self.ph.writeTxRx(self.port, servo_id, addr, len(data), list(data))
+            if result == COMM_SUCCESS and not error & ct.ERR_CHECKSUM:
+                if error:
+                    self._fail(ServoError(servo_id, self._joint(servo_id), error, f"after a write to address {addr}"))
+                return
+            problem = self._count(result, attempt, result == COMM_SUCCESS)
+        self._fail(BusError(f"servo {servo_id} (joint {self._joint(servo_id)}): {problem} writing address {addr} "
+                            f"on {self.port_name}, after 1 retry; torque switched off on all servos"))
+
+    def _ensure(self, servo_id: int, addr: int, length: int, value: int) -> None:
+        """Write an EEPROM value only when it differs (EEPROM cells wear out)."""
+        if self._read(servo_id, addr, length, f"address {addr}") != value:
+            self._write(servo_id, addr, bytes([value & 0xFF, value >> 8][:length]))
+
+    def _fail(self, error: HardwareError):
+        self.torque_off()
+        raise error
+
+    # -- torque -------------------------------------------------------------------------
+    def torque_off(self) -> None:
+        """Broadcast torque off (no reply on a broadcast), then verify; never raises."""
+        if not self.is_open:
+            return
+        self.port.is_using = False  # an interrupted transaction may have left the flag set
+        for _ in range(3):
+            try:
+                self.ph.write1ByteTxOnly(self.port, BROADCAST_ID, ct.TORQUE_ENABLE, 0)
+                time.sleep(0.001)
+                still_on = []
+                for servo_id in self.ids:
+                    value, result, _ = self.ph.read1ByteTxRx(self.port, servo_id, ct.TORQUE_ENABLE)
+                    if result != COMM_SUCCESS or value:
+                        still_on.append(servo_id)
+                if not still_on:
+                    break
+            except Exception:  # pragma: no cover - best effort on a failing bus
+                self.port.is_using = False
+        self.torque_enabled = False
+
+    def torque_on(self) -> None:
+        """Goal := present position first, so enabling torque never makes the arm jump."""
+        ticks, _ = self.read_ticks()
+        self._send(ticks, np.full(len(self.ids), self.config.control["min_speed_units"]))
+        for servo_id in self.ids:
+            self._write(servo_id, ct.TORQUE_ENABLE, b"\x01")
+        self.torque_enabled = True
+
+    # -- the control loop ---------------------------------------------------------------
+    def read_ticks(self) -> tuple[np.ndarray, np.ndarray]:
+        """Present position of every servo (ticks) and the perf_counter mid-time of each read."""
+        ticks = np.empty(len(self.ids), dtype=np.int64)
+        times = np.empty(len(self.ids))
+        for j, servo_id in enumerate(self.ids):
+            t0 = time.perf_counter()
+            ticks[j] = self._read(servo_id, ct.PRESENT_POSITION, 2, "present position")
+            times[j] = 0.5 * (t0 + time.perf_counter())
+        return ticks, times
+
+    def read_deg(self) -> np.ndarray:
+        return self.jm.to_deg(self.read_ticks()[0])
+
+    def _send(self, goal_ticks: np.ndarray, speeds: np.ndarray) -> None:
+        for j, servo_id in enumerate(self.ids):
+            g, v = int(goal_ticks[j]), int(speeds[j])
+            data = [g & 0xFF, g >> 8, v & 0xFF, v >> 8]
+            if not self._sync.changeParam(servo_id, data):
+                self._sync.addParam(servo_id, data)
+        result = self._sync.txPacket()
+        if result != COMM_SUCCESS:
+            self._fail(BusError(f"{self.port_name}: sync write failed ({self.ph.getTxRxResult(result)}); "
+                                f"torque switched off on all servos"))
+
+    def clamp(self, q_deg: np.ndarray) -> tuple[np.ndarray, int]:
+        q = np.clip(q_deg, self.soft[:, 0], self.soft[:, 1])
+        return q, int(np.any(q != q_deg, axis=1).sum())
+
+    def play(self, time_s: np.ndarray, q_deg: np.ndarray) -> JointLog:
+        """Play (T, 6) joint commands (degrees) sampled at the control rate; returns the log.
+
+        The arm first ramps slowly to the first sample if it is elsewhere.
+        """
+        q_deg = np.asarray(q_deg, dtype=float)
+        if q_deg.ndim != 2 or q_deg.shape[1] != len(self.ids):
+            raise ReuseError(f"joint trajectory has shape {q_deg.shape}, expected (T, {len(self.ids)})")
+        q, clamped = self.clamp(q_deg)
+        try:
+            if not self.torque_enabled:
+                self.torque_on()
+            self.move_to(q[0])
+            log = self._run(q)
+        except BaseException:  # HardwareError already switched it off; Ctrl-C and bugs must too
+            self.torque_off()
+            raise
+        log.clamped_samples = clamped
+        if not self.config.control["hold_between_interactions"]:
+            self.torque_off()
+        return log
+
+    def move_to(self, q_target: np.ndarray) -> None:
+        """Ramp at approach_speed_deg_s to q_target, then settle, if further than the tolerance."""
+        c = self.config.control
+        q_now = self.read_deg()
+        gap = np.abs(q_target - q_now).max()
+        if gap > c["start_tolerance_deg"]:
+            n = max(int(math.ceil(gap / c["approach_speed_deg_s"] * self.rate_hz)), 1)
+            ramp = q_now + (q_target - q_now) * (np.arange(1, n + 1) / n)[:, None]
+            self._run(ramp, check_following=False)
+        settle = int(round(c["settle_s"] * self.rate_hz))
+        if settle:
+            self._run(np.repeat(q_target[None], settle, axis=0), check_following=False)
+
+    def _run(self, q: np.ndarray, check_following: bool = True) -> JointLog:
+        """Play q (n, 6) in real time. A cycle that starts more than one period late jumps to
+        the sample of the current time (the arm moves in real time, so late samples are stale);
+        the last sample is always played. Only played samples are logged."""
+        c = self.config.control
+        n, m = q.shape
+        ticks = self.jm.to_ticks(q)
+        speeds = speed_profile(q, self.rate_hz, c["speed_factor"], c["min_speed_units"])
+        period = 1.0 / self.rate_hz
+        limit = c["max_following_error_deg"]
+        index, starts, work = np.empty(n, np.int64), np.empty(n), np.empty(n)
+        read_t, meas = np.empty((n, m)), np.empty((n, m), dtype=np.int64)
+        retries0, overruns, played, k = self.stats["retries"], 0, 0, 0
+        t0 = time.perf_counter()
+        while k < n:
+            delay = t0 + k * period - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -period:
+                overruns += 1
+                k = min(int((time.perf_counter() - t0) / period), n - 1)
+            start = time.perf_counter()
+            self._send(ticks[k], speeds[k])
+            meas[played], read_t[played] = self.read_ticks()
+            work[played] = time.perf_counter() - start
+            starts[played], index[played] = start - t0, k
+            if check_following:
+                err = np.abs(self.jm.to_deg(meas[played]) - q[k])
+                if err.max() > limit:
+                    j = int(err.argmax())
+                    self._fail(HardwareError(
+                        f"servo {self.ids[j]} (joint {j + 1}) is {err[j]:.1f} deg from its command at "
+                        f"t = {k * period:.2f} s, more than control.max_following_error_deg = {limit:g}: "
+                        f"blocked or overloaded arm; torque switched off on all servos"))
+            played += 1
+            k += 1
+        idx = index[:played]
+        return JointLog(time_s=idx * period, cycle_start_s=starts[:played], cycle_work_s=work[:played],
+                        read_time_s=read_t[:played] - t0, commanded_deg=q[idx],
+                        measured_deg=self.jm.to_deg(meas[:played]), commanded_ticks=ticks[idx],
+                        measured_ticks=meas[:played], speed_units=speeds[idx],
+                        retries=self.stats["retries"] - retries0, overruns=overruns,
+                        skipped=n - played, start_perf_s=t0, stats=dict(self.stats))

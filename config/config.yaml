@@ -1,0 +1,82 @@
+# The paper's simulation experiments (SPEC sections 1, 5 and 6). Every key is described in
+# config/README.md and typed, defaulted and range-checked by workflow/schemas/config.schema.yaml
+# when the workflow loads. Change one value and `snakemake -j2 all` reruns only what it touches.
+
+# Interactions per run (the budget n of SPEC section 1).
+n: 1000
+# Repetitions of every exploration and every reuse run.
+repetitions: 10
+# Repetition r explores with seed `seeds.explore + r` and reuses with seed `seeds.reuse + r`.
+seeds:
+  explore: 0
+  reuse: 1000
+
+# Tasks: the object of each scene (SPEC section 4). Any key of reuse.task.Task may be given
+# (table_z_mm, arena_mm, marker_diameter_mm, physics, ...); the others keep the Task defaults.
+# `backend: hardware` + `runs_dir` makes recorded run files the task's explorations.
+tasks:
+  cube:
+    shape: cube
+    size_mm: 25.0
+    position_mm: [245.0, 0.0]
+    mass_kg: 0.05
+  ball:
+    shape: ball
+    size_mm: 25.0
+    position_mm: [245.0, 0.0]
+    mass_kg: 0.05
+  cube2:
+    shape: cube
+    size_mm: 25.0
+    position_mm: [245.0, -100.0]
+    mass_kg: 0.05
+
+# Source -> target pairs (SPEC section 6). The "without reuse" curve of a target is EXPLORE on it.
+pairs:
+  - {source: cube, target: ball}
+  - {source: ball, target: cube}
+  - {source: cube, target: cube2}
+  - {source: cube, target: cube}
+  - {source: ball, target: ball}
+
+# EXPLORE (SPEC section 1, paper values).
+explore:
+  k_boot: 300
+  p_goal: 0.9
+  p_random: 0.8
+
+# REUSE: probability that a motor-babbling step becomes reuse babbling.
+reuse:
+  p_transfer: 0.5
+
+# Sensory grid of goal babbling and of TRANSFER.
+grid:
+  cells: 20
+  saliency_cells: 2
+
+# Nearest-neighbour evaluation (SPEC section 5).
+evaluation:
+  n_goals: 150
+  coverage_radius_mm: 12.5
+
+# Figures: seaborn style, and which runs the single-run figures show.
+plots:
+  style: whitegrid
+  context: paper
+  palette: colorblind
+  font_scale: 1.0
+  dpi: 150
+  early_window: [100, 300]
+  fig4: {source: ball, target: cube, repetition: 0}
+  fig6: {source: cube, target: cube2}
+  fig7: {source: cube, target: ball, repetition: 0}
+
+# Parameter sweep (paper section VII). Off by default: `snakemake -j2 sweep` runs it anyway.
+sweep:
+  enabled: false
+  repetitions: 5
+  pairs:
+    - {source: cube, target: ball}
+  p_transfer: [0.25, 0.5, 1.0]
+  k_boot: [100, 300]
+  grid: [10, 20, 40]

@@ -1,0 +1,20 @@
+# Tiny overrides for tests and quick looks: `snakemake -j2 --configfile config/tiny.yaml`.
+# Snakemake merges this file over config/config.yaml (mappings key by key, lists replaced).
+n: 60
+repetitions: 2
+explore:
+  k_boot: 20
+pairs:
+  - {source: cube, target: ball}
+  - {source: ball, target: cube}
+  - {source: cube, target: cube2}
+plots:
+  dpi: 60
+  early_window: [20, 60]
+sweep:
+  repetitions: 1
+  pairs:
+    - {source: cube, target: ball}
+  p_transfer: [0.5, 1.0]
+  k_boot: [10, 20]
+  grid: [10]

@@ -1,0 +1,38 @@
+"""`reuse provenance FILE`: print a figure's lineage tree and verify every hash on disk."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+
+def register(sub):
+    p = sub.add_parser(
+        "provenance", help="print a figure's lineage and verify every input's sha256",
+        description="Read the *.provenance.json sidecar of a figure (give the figure or the sidecar), "
+                    "print its lineage (evaluations -> runs -> bins -> source runs) as a tree and "
+                    "re-hash every file. Exit 0 when all match; 1 when an input changed, is missing or "
+                    "was already stale when the figure was drawn (each is named); 2 on bad input.")
+    p.add_argument("file", metavar="FILE", help="a figure (PNG/SVG) or its .provenance.json sidecar")
+    p.add_argument("--root", default=None,
+                   help="directory the recorded relative paths start from (default: found from the sidecar's "
+                        "own recorded path)")
+    p.add_argument("--json", action="store_true", help="print the problems as JSON instead of the tree")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..provenance import check_file
+
+    tree, problems = check_file(args.file, args.root)
+    if args.json:
+        print(json.dumps([p.__dict__ for p in problems], indent=1, default=list))
+    else:
+        print(tree)
+        if problems:
+            print(f"\n{len(problems)} input(s) changed since the figure was drawn:", file=sys.stderr)
+            for p in problems:
+                print(f"  {p.line()}", file=sys.stderr)
+        else:
+            print("\nall hashes verified")
+    return 1 if problems else 0

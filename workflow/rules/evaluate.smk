@@ -1,0 +1,41 @@
+# Nearest-neighbour evaluation (SPEC section 5): e(t) and coverage of every run.
+
+
+rule evaluate_explore:
+    input:
+        run=lambda w: explore_run(w.task, w.rep),
+    output:
+        evaluation="data/evaluate/explore/{task}/rep{rep}.parquet",
+    log:
+        "data/logs/evaluate/explore/{task}/rep{rep}.log",
+    conda:
+        "../envs/reuse.yaml"
+    params:
+        task=lambda w: TASK_JSON[w.task],
+        n_goals=config["evaluation"]["n_goals"],
+        radius=config["evaluation"]["coverage_radius_mm"],
+        code=CODE["evaluate"],
+    shell:
+        "python -m reuse evaluate --task {params.task:q} --run {input.run}"
+        " --n-goals {params.n_goals} --coverage-radius {params.radius}"
+        " --out {output.evaluation} > {log} 2>&1"
+
+
+rule evaluate_reuse:
+    input:
+        run=lambda w: reuse_run(w.pair, w.rep),
+    output:
+        evaluation="data/evaluate/reuse/{pair}/rep{rep}.parquet",
+    log:
+        "data/logs/evaluate/reuse/{pair}/rep{rep}.log",
+    conda:
+        "../envs/reuse.yaml"
+    params:
+        task=lambda w: TASK_JSON[PAIR[w.pair]["target"]],
+        n_goals=config["evaluation"]["n_goals"],
+        radius=config["evaluation"]["coverage_radius_mm"],
+        code=CODE["evaluate"],
+    shell:
+        "python -m reuse evaluate --task {params.task:q} --run {input.run}"
+        " --n-goals {params.n_goals} --coverage-radius {params.radius}"
+        " --out {output.evaluation} > {log} 2>&1"

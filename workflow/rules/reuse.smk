@@ -1,0 +1,30 @@
+# REUSE (SPEC section 1): EXPLORE on the target with reuse babbling from the source's bins of the
+# same repetition. Pairs whose target runs on hardware take recorded runs instead (common.smk).
+
+
+rule reuse_babbling:
+    input:
+        bins=lambda w: f"data/transfer/{PAIR[w.pair]['source']}/rep{w.rep}.parquet",
+    output:
+        run="data/reuse/{pair}/rep{rep}.parquet",
+    log:
+        "data/logs/reuse/{pair}/rep{rep}.log",
+    conda:
+        "../envs/reuse.yaml"
+    params:
+        task=lambda w: TASK_JSON[PAIR[w.pair]["target"]],
+        seed=reuse_seed,
+        n=N,
+        k_boot=config["explore"]["k_boot"],
+        p_goal=config["explore"]["p_goal"],
+        p_random=config["explore"]["p_random"],
+        p_transfer=config["reuse"]["p_transfer"],
+        grid_cells=config["grid"]["cells"],
+        saliency_cells=config["grid"]["saliency_cells"],
+        code=CODE["reuse"],
+    shell:
+        "python -m reuse reuse --task {params.task:q} --bins {input.bins} --seed {params.seed}"
+        " --n {params.n} --k-boot {params.k_boot} --p-goal {params.p_goal}"
+        " --p-random {params.p_random} --p-transfer {params.p_transfer}"
+        " --grid-cells {params.grid_cells} --saliency-cells {params.saliency_cells}"
+        " --out {output.run} > {log} 2>&1"

@@ -1,0 +1,19 @@
+# TRANSFER (SPEC section 1): the bins of one source exploration (simulated or recorded).
+
+
+rule transfer_bins:
+    input:
+        source=lambda w: explore_run(w.task, w.rep),
+    output:
+        bins="data/transfer/{task}/rep{rep}.parquet",
+    log:
+        "data/logs/transfer/{task}/rep{rep}.log",
+    conda:
+        "../envs/reuse.yaml"
+    params:
+        grid_cells=config["grid"]["cells"],
+        saliency_cells=config["grid"]["saliency_cells"],
+        code=CODE["transfer"],
+    shell:
+        "python -m reuse transfer --source {input.source} --grid-cells {params.grid_cells}"
+        " --saliency-cells {params.saliency_cells} --out {output.bins} > {log} 2>&1"

@@ -1,0 +1,361 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: reuse workflow configuration
+description: >
+  Configuration of the Snakemake workflow (config/config.yaml). Validated, with defaults filled
+  in, by workflow/rules/common.smk when the workflow loads; an error names the offending key.
+type: object
+additionalProperties: false
+$defs:
+  probability:
+    type: number
+    minimum: 0
+    maximum: 1
+  task_name:
+    type: string
+    pattern: "^[A-Za-z][A-Za-z0-9_]*$"
+  pair:
+    type: object
+    additionalProperties: false
+    required: [source, target]
+    properties:
+      source:
+        $ref: "#/$defs/task_name"
+        description: Source task A (a key of `tasks`); its explorations give the TRANSFER bins.
+      target:
+        $ref: "#/$defs/task_name"
+        description: Target task B (a key of `tasks`) where REUSE runs.
+      runs_dir:
+        type: [string, "null"]
+        default: null
+        description: >
+          Folder of recorded REUSE run files for this pair (required when the target's backend is
+          hardware; the workflow then never produces them). Files are taken in sorted name order,
+          one per repetition.
+  xy:
+    type: array
+    items: {type: number}
+    minItems: 2
+    maxItems: 2
+  pair_ref:
+    type: object
+    additionalProperties: false
+    required: [source, target]
+    properties:
+      source: {$ref: "#/$defs/task_name", description: Source task of the pair shown.}
+      target: {$ref: "#/$defs/task_name", description: Target task of the pair shown.}
+      repetition:
+        type: integer
+        minimum: 0
+        default: 0
+        description: Repetition whose run is shown (must be < repetitions).
+properties:
+  n:
+    type: integer
+    minimum: 1
+    maximum: 100000
+    default: 1000
+    description: Interactions per run, the budget n of SPEC section 1.
+  repetitions:
+    type: integer
+    minimum: 1
+    maximum: 1000
+    default: 10
+    description: Repetitions of every exploration and reuse run (SPEC section 6).
+  seeds:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Seed offsets; repetition r uses offset + r.
+    properties:
+      explore:
+        type: integer
+        minimum: 0
+        default: 0
+        description: Seed of EXPLORE for repetition r is explore + r.
+      reuse:
+        type: integer
+        minimum: 0
+        default: 1000
+        description: Seed of REUSE for repetition r is reuse + r.
+  tasks:
+    type: object
+    minProperties: 1
+    description: >
+      Tasks by name; each value is a reuse.task.Task description (the name is the key) plus the
+      workflow's backend keys.
+    propertyNames: {$ref: "#/$defs/task_name"}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [shape, size_mm, position_mm]
+      properties:
+        shape:
+          enum: [cube, ball]
+          description: Object kind.
+        size_mm:
+          type: number
+          minimum: 1
+          maximum: 200
+          description: Cube side or ball diameter, mm.
+        position_mm:
+          $ref: "#/$defs/xy"
+          description: Object centre (x, y) on the table, mm, robot base frame.
+        mass_kg:
+          type: number
+          minimum: 0.0001
+          maximum: 10
+          default: 0.05
+          description: Object mass, kg.
+        table_z_mm:
+          type: number
+          minimum: -1000
+          maximum: 1000
+          default: 133.0
+          description: Height of the table plane in the robot base frame, mm.
+        arena_mm:
+          type: number
+          minimum: 50
+          maximum: 2000
+          default: 300.0
+          description: Side of the cubic arena (walls and ceiling), mm; S spans +-arena_mm/2.
+        arena_centre_mm:
+          $ref: "#/$defs/xy"
+          default: [245.0, 0.0]
+          description: Arena centre (x, y), mm.
+        marker_diameter_mm:
+          type: number
+          minimum: 0.5
+          maximum: 100
+          default: 11.0
+          description: Diameter of the marker sphere, the only body touching the object, mm.
+        physics:
+          type: object
+          additionalProperties: false
+          default: {}
+          description: Scene physics (SPEC section 4 leaves these to the implementer).
+          properties:
+            time_step_s:
+              type: number
+              minimum: 0.0001
+              maximum: 0.05
+              default: 0.004166666666666667
+              description: Physics time step, s (240 Hz).
+            lateral_friction:
+              type: number
+              minimum: 0
+              maximum: 10
+              default: 0.5
+              description: Lateral friction coefficient.
+            rolling_friction:
+              type: number
+              minimum: 0
+              maximum: 1
+              default: 0.0001
+              description: Rolling friction coefficient.
+            spinning_friction:
+              type: number
+              minimum: 0
+              maximum: 1
+              default: 0.0001
+              description: Spinning friction coefficient.
+            restitution:
+              type: number
+              minimum: 0
+              maximum: 1
+              default: 0.0
+              description: Restitution coefficient.
+            sleep_threshold:
+              type: number
+              minimum: 0
+              maximum: 1
+              default: 0.001
+              description: Speed below which the object counts as at rest, m/s.
+            solver_iterations:
+              type: integer
+              minimum: 1
+              maximum: 1000
+              default: 50
+              description: Constraint solver iterations per step.
+        backend:
+          enum: [sim, hardware]
+          default: sim
+          description: >
+            sim: the workflow runs EXPLORE in simulation. hardware: the explorations are recorded
+            run files in runs_dir, used as they are and never produced.
+        runs_dir:
+          type: [string, "null"]
+          default: null
+          description: >
+            Folder of recorded EXPLORE run files (*.parquet, sorted by name, one per repetition);
+            required when backend is hardware.
+  pairs:
+    type: array
+    minItems: 1
+    items: {$ref: "#/$defs/pair"}
+    description: Source -> target pairs; each gets `repetitions` REUSE runs.
+  explore:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: EXPLORE parameters (SPEC section 1), shared by REUSE.
+    properties:
+      k_boot:
+        type: integer
+        minimum: 0
+        default: 300
+        description: Interactions of pure motor (or reuse) babbling before goal babbling may start; <= n.
+      p_goal:
+        $ref: "#/$defs/probability"
+        default: 0.9
+        description: Probability of goal babbling once t >= k_boot.
+      p_random:
+        $ref: "#/$defs/probability"
+        default: 0.8
+        description: Probability that a goal is uniform in S rather than in a salient grid cell.
+  reuse:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: REUSE parameters (SPEC section 1).
+    properties:
+      p_transfer:
+        $ref: "#/$defs/probability"
+        default: 0.5
+        description: Probability that a motor-babbling step becomes reuse babbling.
+  grid:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Sensory grid shared by goal babbling (dx, dy) and TRANSFER (dx, dy, saliency).
+    properties:
+      cells:
+        type: integer
+        minimum: 1
+        maximum: 1000
+        default: 20
+        description: Cells per displacement axis.
+      saliency_cells:
+        type: integer
+        minimum: 1
+        maximum: 10
+        default: 2
+        description: Cells along the saliency axis (TRANSFER).
+  evaluation:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Nearest-neighbour evaluation (SPEC section 5).
+    properties:
+      n_goals:
+        type: integer
+        minimum: 1
+        maximum: 100000
+        default: 150
+        description: Size of the fixed test set E (goals uniform in the (dx, dy) box, saliency 1).
+      coverage_radius_mm:
+        type: number
+        exclusiveMinimum: 0
+        maximum: 150
+        default: 12.5
+        description: Disc radius of the coverage measure, mm.
+  plots:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Figure style and the runs shown by the single-run figures.
+    properties:
+      style:
+        enum: [white, whitegrid, dark, darkgrid, ticks]
+        default: whitegrid
+        description: seaborn axes style.
+      context:
+        enum: [paper, notebook, talk, poster]
+        default: paper
+        description: seaborn plotting context (scales fonts and lines).
+      palette:
+        type: string
+        default: colorblind
+        description: seaborn palette name for the with/without-reuse and strategy colours.
+      font_scale:
+        type: number
+        exclusiveMinimum: 0
+        maximum: 5
+        default: 1.0
+        description: seaborn font scale.
+      dpi:
+        type: integer
+        minimum: 30
+        maximum: 1200
+        default: 150
+        description: Resolution of the PNG files.
+      early_window:
+        type: array
+        items: {type: integer, minimum: 0}
+        minItems: 2
+        maxItems: 2
+        default: [100, 300]
+        description: >
+          Ticks [t0, t1] averaged for the early-error comparison (claims table and sweep
+          figure); t0 <= t1 <= n.
+      fig4:
+        $ref: "#/$defs/pair_ref"
+        default: {source: ball, target: cube, repetition: 0}
+        description: Pair and repetition whose first salient reused command Fig. 4 replays.
+      fig6:
+        type: object
+        additionalProperties: false
+        default: {source: cube, target: cube2}
+        description: The dissimilar pair of Fig. 6 (robustness).
+        properties:
+          source: {$ref: "#/$defs/task_name", description: Source task.}
+          target: {$ref: "#/$defs/task_name", description: Target task.}
+      fig7:
+        $ref: "#/$defs/pair_ref"
+        default: {source: cube, target: ball, repetition: 0}
+        description: Fig. 7 shows the source task, the target task and source -> target of one repetition.
+  sweep:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: >
+      Parameter sweep: the full grid p_transfer x k_boot x grid, each point with its own
+      explorations, bins, reuse runs and evaluations under Paramspace-style paths.
+    properties:
+      enabled:
+        type: boolean
+        default: false
+        description: Include the sweep in `all` (the `sweep` target runs it regardless).
+      repetitions:
+        type: integer
+        minimum: 1
+        maximum: 1000
+        default: 5
+        description: Seeds per sweep point.
+      pairs:
+        type: array
+        minItems: 1
+        items: {$ref: "#/$defs/pair"}
+        default: [{source: cube, target: ball}]
+        description: Pairs swept (simulated tasks only).
+      p_transfer:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {$ref: "#/$defs/probability"}
+        default: [0.25, 0.5, 1.0]
+        description: Values of reuse.p_transfer.
+      k_boot:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: integer, minimum: 0}
+        default: [100, 300]
+        description: Values of explore.k_boot (each <= n).
+      grid:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: integer, minimum: 1, maximum: 1000}
+        default: [10, 20, 40]
+        description: Values of grid.cells.
+required: [tasks, pairs]

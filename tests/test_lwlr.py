@@ -1,0 +1,102 @@
+"""LWLR forward model: matches a naive reference, exact on affine data, Jacobian, incremental."""
+
+import numpy as np
+import pytest
+
+from reuse import dmp
+from reuse.errors import ReuseError
+from reuse.learning.lwlr import LWLRForwardModel
+
+
+def reference_lwlr(Xn, Y, q, k):
+    """The paper's definition, written plainly: sort, loop, explicit pinv."""
+    d = np.array([np.sqrt(np.sum((x - q) ** 2)) for x in Xn])
+    nb = np.argsort(d, kind="stable")[: min(k, len(Xn))]
+    sigma = np.mean(d[nb])
+    A = np.zeros((Xn.shape[1] + 1, Xn.shape[1] + 1))
+    B = np.zeros((Xn.shape[1] + 1, Y.shape[1]))
+    for i in nb:
+        a = np.concatenate(([1.0], Xn[i]))
+        w = np.exp(-d[i] ** 2 / sigma**2)
+        A += w * np.outer(a, a)
+        B += w * np.outer(a, Y[i])
+    beta = np.linalg.pinv(A) @ B
+    return np.concatenate(([1.0], q)) @ beta
+
+
+def _data(rng, n, d=26, p=3):
+    b = dmp.motor_bounds()[:d]
+    X = rng.uniform(b[:, 0], b[:, 1], size=(n, d))
+    Y = rng.normal(size=(n, p)) * 50
+    return b, X, Y
+
+
+@pytest.mark.parametrize("n", [60, 200, 1000])
+def test_matches_naive_reference(rng, n):
+    b, X, Y = _data(rng, n)
+    model = LWLRForwardModel(b).fit(X, Y)
+    Xn = (X - b[:, 0]) / (b[:, 1] - b[:, 0])
+    Q = rng.uniform(b[:, 0], b[:, 1], size=(15, 26))
+    got = model.predict(Q)
+    for q, g in zip(Q, got):
+        ref = reference_lwlr(Xn, Y, (q - b[:, 0]) / (b[:, 1] - b[:, 0]), 53)
+        np.testing.assert_allclose(g, ref, rtol=0, atol=1e-9 * max(1.0, np.abs(ref).max()))
+
+
+def test_fewer_points_than_k_uses_all_and_the_pinv_path(rng):
+    # 20 points < 27 parameters: X^T W X is singular, only the pinv gives the paper's beta
+    b, X, Y = _data(rng, 20)
+    model = LWLRForwardModel(b).fit(X, Y)
+    Xn = (X - b[:, 0]) / (b[:, 1] - b[:, 0])
+    for q in rng.uniform(0, 1, size=(5, 26)):
+        np.testing.assert_allclose(model.predict_normalised(q), reference_lwlr(Xn, Y, q, 53), atol=1e-7)
+
+
+def test_exact_on_an_affine_function(rng):
+    b, X, _ = _data(rng, 300)
+    M = rng.normal(size=(26, 3))
+    c = np.array([3.0, -7.0, 0.5])
+
+    def f(x):
+        return ((x - b[:, 0]) / (b[:, 1] - b[:, 0])) @ M + c
+
+    model = LWLRForwardModel(b).fit(X, f(X))
+    Q = rng.uniform(b[:, 0], b[:, 1], size=(20, 26))
+    np.testing.assert_allclose(model.predict(Q), f(Q), atol=1e-8)
+
+
+def test_incremental_updates_equal_a_batch_fit(rng):
+    b, X, Y = _data(rng, 300)
+    inc = LWLRForwardModel(b, capacity=4)  # forces several reallocations
+    for x, y in zip(X, Y):
+        inc.update(x, y)
+    batch = LWLRForwardModel(b).fit(X, Y)
+    Q = rng.uniform(b[:, 0], b[:, 1], size=(10, 26))
+    np.testing.assert_array_equal(inc.predict(Q), batch.predict(Q))
+    assert inc.n == 300
+
+
+def test_jacobian_matches_finite_differences(rng):
+    b, X, _ = _data(rng, 400)
+    Xn = (X - b[:, 0]) / (b[:, 1] - b[:, 0])
+    Y = np.column_stack([100 * np.sin(3 * Xn[:, 0]), 80 * Xn[:, 1] * Xn[:, 2], Xn[:, 3] ** 2])
+    model = LWLRForwardModel(b).fit(X, Y)
+    for q in rng.uniform(0.1, 0.9, size=(5, 26)):
+        pred, jac = model.predict_with_jacobian(q)
+        np.testing.assert_allclose(pred, model.predict_normalised(q), atol=1e-10)
+        h = 1e-6
+        num = np.column_stack([(model.predict_normalised(q + h * e) - model.predict_normalised(q - h * e)) / (2 * h)
+                               for e in np.eye(26)])
+        np.testing.assert_allclose(jac, num, atol=1e-4 * max(1.0, np.abs(num).max()))
+
+
+def test_k_and_bad_input(rng):
+    b, X, Y = _data(rng, 10)
+    assert LWLRForwardModel(b).k == 53
+    assert LWLRForwardModel(b, k=5).k == 5
+    with pytest.raises(ReuseError, match="no observations"):
+        LWLRForwardModel(b).predict(X[0])
+    with pytest.raises(ReuseError, match="expected \\(n, 26\\)"):
+        LWLRForwardModel(b).fit(X[:, :20], Y)
+    with pytest.raises(ReuseError, match="motor_bounds"):
+        LWLRForwardModel(np.zeros((26, 2)))

@@ -29,22 +29,52 @@ MOTOR_MODELS = ("RX-64", "RX-64", "RX-64", "RX-28", "RX-28", "RX-28")
 SEGMENT_WIDTHS = {"RX-64": 40.0, "RX-28": 34.0}
 
 
-def _rot_z(theta):
-    c, s = np.cos(theta), np.sin(theta)
-    out = np.zeros(np.shape(theta) + (3, 3))
-    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = c, -s, s, c
-    out[..., 2, 2] = 1.0
-    return out
-
-
-def _rot_x(alpha):
-    c, s = np.cos(alpha), np.sin(alpha)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
 def model_angles(q_deg: np.ndarray) -> np.ndarray:
     """Joint commands (degrees) to DH model angles (radians), q_j = sign_j command_j."""
-    return np.deg2rad(np.asarray(q_deg, dtype=float)) * JOINT_SIGNS
+    return np.asarray(q_deg, dtype=float) * (np.pi / 180.0 * JOINT_SIGNS)
+
+
+def _exact_trig(angle: float) -> tuple[float, float]:
+    """cos/sin with the exact 0 and +/-1 of the quarter turns in the DH table."""
+    return float(np.round(np.cos(angle), 12)), float(np.round(np.sin(angle), 12))
+
+
+_ROWS = [(d, _exact_trig(offset), r, _exact_trig(alpha) if alpha else None)
+         for d, offset, r, alpha in DH_ROWS]
+
+
+def _joint_trig(q_deg):
+    """cos and sin of each joint's DH angle theta_j = q_j + offset_j, each (..., 6)."""
+    q = model_angles(q_deg)
+    c, s = np.cos(q), np.sin(q)
+    (oc, os_) = np.array([row[1] for row in _ROWS[1:]]).T
+    return c * oc - s * os_, s * oc + c * os_
+
+
+def _chain(q_deg):
+    """Yield, per DH row, the mid frame's columns (x, y, z) and origin p, then the row's end
+    origin; all (..., 3). Columns are updated element-wise: no 3x3 products."""
+    cos_t, sin_t = _joint_trig(q_deg)
+    lead = cos_t.shape[:-1]
+    x = np.broadcast_to(np.array([1.0, 0.0, 0.0]), lead + (3,))
+    y = np.broadcast_to(np.array([0.0, 1.0, 0.0]), lead + (3,))
+    z = np.broadcast_to(np.array([0.0, 0.0, 1.0]), lead + (3,))
+    p = np.zeros(lead + (3,))
+    for i, (d, (c0, s0), r, rot_x) in enumerate(_ROWS):
+        if d:
+            p = p + d * z
+        if i:
+            c, s = cos_t[..., i - 1, None], sin_t[..., i - 1, None]
+        else:
+            c, s = c0, s0
+        x, y = x * c + y * s, y * c - x * s  # R @ RotZ(theta)
+        mid = (x, y, z, p)
+        if r:
+            p = p + r * x
+        if rot_x is not None:
+            ca, sa = rot_x
+            y, z = y * ca + z * sa, z * ca - y * sa  # R @ RotX(alpha)
+        yield mid, (x, y, z, p)
 
 
 def frames(q_deg: np.ndarray):
@@ -54,27 +84,37 @@ def frames(q_deg: np.ndarray):
     row's link geometry is attached) and the DH frame after the whole row; arrays of shape
     (..., 7, 3, 3) and (..., 7, 3).
     """
-    q = model_angles(q_deg)
-    lead = q.shape[:-1]
-    theta = np.concatenate([np.zeros(lead + (1,)), q], axis=-1) + DH_ROWS[:, 1]
-    R = np.broadcast_to(np.eye(3), lead + (3, 3)).copy()
-    p = np.zeros(lead + (3,))
-    mids_R, mids_p, Rs, ps = [], [], [], []
-    for i, (d, _, r, alpha) in enumerate(DH_ROWS):
-        p = p + d * R[..., :, 2]
-        R = R @ _rot_z(theta[..., i])
-        mids_R.append(R)
-        mids_p.append(p)
-        p = p + r * R[..., :, 0]
-        R = R @ _rot_x(alpha)
-        Rs.append(R)
-        ps.append(p)
-    return (np.stack(mids_R, -3), np.stack(mids_p, -2), np.stack(Rs, -3), np.stack(ps, -2))
+    rows = list(_chain(q_deg))
+    mid_R = np.stack([np.stack(m[:3], axis=-1) for m, _ in rows], -3)
+    mid_p = np.stack([m[3] for m, _ in rows], -2)
+    R = np.stack([np.stack(e[:3], axis=-1) for _, e in rows], -3)
+    p = np.stack([e[3] for _, e in rows], -2)
+    return mid_R, mid_p, R, p
 
 
 def forward_kinematics(q_deg: np.ndarray) -> np.ndarray:
-    """Tip (marker) position in mm, base frame, for joint commands q_deg (..., 6)."""
-    return frames(q_deg)[3][..., -1, :]
+    """Tip (marker) position in mm, base frame, for joint commands q_deg (..., 6).
+
+    The tip point is carried from the last frame back to the base, one row at a time, on
+    per-coordinate arrays: the hot path of every episode.
+    """
+    cos_t, sin_t = _joint_trig(q_deg)
+    x = np.zeros(cos_t.shape[:-1])
+    y = np.zeros_like(x)
+    z = np.zeros_like(x)
+    for i in range(len(_ROWS) - 1, -1, -1):
+        d, _, r, rot_x = _ROWS[i]
+        if rot_x is not None:
+            ca, sa = rot_x
+            y, z = y * ca - z * sa, y * sa + z * ca
+        if r:
+            x = x + r
+        if i:
+            c, s = cos_t[..., i - 1], sin_t[..., i - 1]
+            x, y = x * c - y * s, x * s + y * c
+        if d:
+            z = z + d
+    return np.stack([x, y, z], axis=-1)
 
 
 def joint_origins(q_deg: np.ndarray) -> np.ndarray:
@@ -112,19 +152,30 @@ NON_ADJACENT_PAIRS = np.array([(i, j) for i in range(len(SEGMENTS))
                                for j in range(i + 2, len(SEGMENTS))])
 
 
+_SEG_ROWS = np.array([s.row for s in SEGMENTS])
+_SEG_AXES = np.array([s.axis for s in SEGMENTS])
+_SEG_OFFSETS = np.array([s.start + s.length / 2 for s in SEGMENTS])
+_SEG_HALF = np.array([[s.width / 2] * 3 for s in SEGMENTS])
+_SEG_HALF[np.arange(len(SEGMENTS)), _SEG_AXES] = [s.length / 2 for s in SEGMENTS]
+
+
+def _box_frames(q_deg):
+    """Per segment: (x, y, z, centre) column arrays (..., 3) of its box."""
+    mids = [m for m, _ in _chain(q_deg)]
+    out = []
+    for row, axis, offset in zip(_SEG_ROWS, _SEG_AXES, _SEG_OFFSETS):
+        x, y, z, p = mids[row]
+        out.append((x, y, z, p + offset * (x if axis == 0 else z)))
+    return out
+
+
 def boxes(q_deg: np.ndarray):
     """Oriented boxes for every segment: centres (..., S, 3), rotations (..., S, 3, 3),
     half extents (S, 3)."""
-    mid_R, mid_p, _, _ = frames(q_deg)
-    rows = np.array([s.row for s in SEGMENTS])
-    axes = np.array([s.axis for s in SEGMENTS])
-    R = mid_R[..., rows, :, :]
-    axis_vec = np.einsum("...sij,sj->...si", R, np.eye(3)[axes])  # each box's long axis
-    offset = np.array([s.start + s.length / 2 for s in SEGMENTS])
-    centres = mid_p[..., rows, :] + offset[:, None] * axis_vec
-    half = np.array([[s.width / 2] * 3 for s in SEGMENTS])
-    half[np.arange(len(SEGMENTS)), axes] = [s.length / 2 for s in SEGMENTS]
-    return centres, R, half
+    fr = _box_frames(q_deg)
+    centres = np.stack([f[3] for f in fr], -2)
+    R = np.stack([np.stack(f[:3], axis=-1) for f in fr], -3)
+    return centres, R, _SEG_HALF.copy()
 
 
 def boxes_overlap(ca, Ra, ea, cb, Rb, eb, eps: float = 1e-9) -> np.ndarray:
@@ -152,20 +203,24 @@ def boxes_overlap(ca, Ra, ea, cb, Rb, eb, eps: float = 1e-9) -> np.ndarray:
     return ~sep
 
 
+_BOUND_RADIUS = np.linalg.norm(_SEG_HALF, axis=1)
+
+
 def self_collisions(q_deg: np.ndarray) -> np.ndarray:
     """Boolean (N,) per pose: does any non-adjacent pair of link boxes overlap?"""
     q = np.atleast_2d(q_deg)
-    centres, R, half = boxes(q)
+    fr = _box_frames(q)
+    centres = np.stack([f[3] for f in fr], -2)
     i, j = NON_ADJACENT_PAIRS[:, 0], NON_ADJACENT_PAIRS[:, 1]
-    # Bounding spheres first: most poses have no pair close enough to test.
-    radius = np.linalg.norm(half, axis=1)
-    gap = np.linalg.norm(centres[:, i] - centres[:, j], axis=-1) - (radius[i] + radius[j])
-    near = gap < 0
+    # Bounding spheres first: most poses have no pair close enough to need the box test.
+    dist2 = np.sum((centres[:, i] - centres[:, j]) ** 2, axis=-1)
+    near = dist2 < (_BOUND_RADIUS[i] + _BOUND_RADIUS[j]) ** 2
     hit = np.zeros(q.shape[0], dtype=bool)
     if near.any():
         n, k = np.nonzero(near)
-        overlap = boxes_overlap(centres[n, i[k]], R[n, i[k]], half[i[k]],
-                                centres[n, j[k]], R[n, j[k]], half[j[k]])
+        R = np.stack([np.stack(f[:3], axis=-1) for f in fr], -3)
+        overlap = boxes_overlap(centres[n, i[k]], R[n, i[k]], _SEG_HALF[i[k]],
+                                centres[n, j[k]], R[n, j[k]], _SEG_HALF[j[k]])
         hit[n[overlap]] = True
     return hit
 

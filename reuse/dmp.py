@@ -8,6 +8,7 @@ filter driven by the forcing term; scipy.signal.lfilter runs it for all joints a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.signal import lfilter
@@ -68,12 +69,12 @@ def check_command(command, bounds: np.ndarray | None = None) -> np.ndarray:
         raise CommandError(f"motor command has shape {x.shape}, expected {MOTOR_DIM} values")
     bad = np.flatnonzero(~np.isfinite(x))
     if bad.size:
-        raise CommandError(f"motor command value m{bad[0]:02d} is {x[bad[0]]}, expected a finite number")
+        raise CommandError(f"motor command value m{bad[0]:02d} is {float(x[bad[0]])}, expected a finite number")
     out = np.flatnonzero((x < bounds[:, 0]) | (x > bounds[:, 1]))
     if out.size:
         i = out[0]
         raise CommandError(
-            f"motor command value m{i:02d} = {x[i]!r} is outside M, expected "
+            f"motor command value m{i:02d} = {float(x[i])!r} is outside M, expected "
             f"[{bounds[i, 0]:g}, {bounds[i, 1]:g}]"
         )
     return x
@@ -98,16 +99,25 @@ def gate(t: np.ndarray, params: DmpParams = DEFAULT_DMP) -> np.ndarray:
     return k / (1.0 + (k - 1.0) * np.exp(-r * t))
 
 
-def forcing(command: np.ndarray, params: DmpParams = DEFAULT_DMP) -> np.ndarray:
-    """Applied forcing term F_j(t) = v(t) f_j(s(t)), shape (n_samples, 6)."""
-    slopes, offsets, widths = split_command(command)
+@lru_cache(maxsize=8)
+def _grid(params: DmpParams):
+    """Constants of the sample grid: phase s (T,), gate v (T,), IIR coefficients."""
     t = sample_times(params)
     s = np.minimum(t / params.tau, 1.0)
-    c = np.asarray(params.centres)
-    psi = np.exp(-((s[:, None] - c[None, :]) ** 2) / (2.0 * widths[None, :] ** 2))  # (T, 2)
-    lines = s[:, None, None] * slopes[None] + offsets[None]  # (T, 6, 2)
-    f = (psi[:, None, :] * lines).sum(-1) / psi.sum(-1)[:, None]
-    return gate(t, params)[:, None] * f
+    return s, gate(t, params), _euler_filter(params)
+
+
+def forcing(command: np.ndarray, params: DmpParams = DEFAULT_DMP) -> np.ndarray:
+    """Applied forcing term F_j(t) = v(t) f_j(s(t)), shape (n_samples, 6).
+
+    f_j(s) = sum_i phi_i(s) (a_ji s + b_ji) with normalised basis weights phi_i, written as
+    two (T, 2) @ (2, 6) products.
+    """
+    slopes, offsets, widths = split_command(command)
+    s, v, _ = _grid(params)
+    psi = np.exp(-((s[:, None] - np.asarray(params.centres)) ** 2) / (2.0 * widths ** 2))
+    phi = psi * (v / psi.sum(axis=1))[:, None]  # gate folded into the normalised weights
+    return (phi * s[:, None]) @ slopes.T + phi @ offsets.T
 
 
 def _euler_filter(params: DmpParams) -> tuple[np.ndarray, np.ndarray]:
@@ -128,7 +138,7 @@ def _euler_filter(params: DmpParams) -> tuple[np.ndarray, np.ndarray]:
 
 def integrate(command, params: DmpParams = DEFAULT_DMP) -> np.ndarray:
     """DMP state y_j on the sample grid, shape (n_samples, 6), in DMP units."""
-    num, den = _euler_filter(params)
+    num, den = _grid(params)[2]
     return lfilter(num, den, forcing(np.asarray(command, dtype=float), params), axis=0)
 
 

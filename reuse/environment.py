@@ -24,6 +24,7 @@ class Recording:
     marker_mm: np.ndarray
     object_mm: np.ndarray
     first_contact_time_s: float | None = None
+    object_quat: np.ndarray | None = None  # (T, 4) xyzw; not part of the trajectory file
 
     def to_frame(self) -> pd.DataFrame:
         data = np.column_stack([self.time_s, self.q_deg, self.marker_mm, self.object_mm])
@@ -65,7 +66,8 @@ class SimEnvironment:
         result = self.scene.run(time_s, marker, prefilter=self.prefilter, record=record)
         recording = None
         if record:
-            recording = Recording(time_s, q, marker, result.object_mm, result.first_contact_time_s)
+            recording = Recording(time_s, q, marker, result.object_mm, result.first_contact_time_s,
+                                  result.object_quat)
         return Outcome(result.effect, truncation.truncated, recording, truncation)
 
     def describe(self) -> dict:

@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as pb
+from ._bullet import pb
 
 from .task import Task
 
@@ -33,6 +33,7 @@ class SceneResult:
     first_contact_time_s: float | None
     physics_steps: int  # steps actually simulated
     object_mm: np.ndarray | None = None  # (T, 3) at the input sample times, when recorded
+    object_quat: np.ndarray | None = None  # (T, 4) xyzw, when recorded (for rendering)
 
 
 def object_bounding_radius_mm(task: Task) -> float:
@@ -111,7 +112,7 @@ class Scene:
                 break
         else:  # pragma: no cover - only with absurd physics parameters
             raise RuntimeError(f"task '{t.name}': the object never comes to rest on the table")
-        self.start_mm = self._object_position_mm()
+        self.start_mm, self.start_quat = self._object_pose()
         self.touch_mm = t.marker_diameter_mm / 2.0 + object_bounding_radius_mm(t)
         self.reach_mm = self.touch_mm + REACH_MARGIN_MM
         self._state = pb.saveState(physicsClientId=c)
@@ -121,8 +122,9 @@ class Scene:
         lin, ang = pb.getBaseVelocity(self.object, physicsClientId=self.client)
         return lin == (0.0, 0.0, 0.0) and ang == (0.0, 0.0, 0.0)
 
-    def _object_position_mm(self) -> np.ndarray:
-        return np.array(pb.getBasePositionAndOrientation(self.object, physicsClientId=self.client)[0]) / MM
+    def _object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        pos, quat = pb.getBasePositionAndOrientation(self.object, physicsClientId=self.client)
+        return np.array(pos) / MM, np.array(quat)
 
     def physics_path(self, time_s: np.ndarray, marker_mm: np.ndarray) -> np.ndarray:
         """The marker path at the physics rate over [time_s[0], time_s[-1]] (linear interpolation)."""
@@ -150,8 +152,10 @@ class Scene:
         # otherwise pick up solver drift.
         wake2 = (self.touch_mm + step_mm.max(initial=0.0) + WAKE_MARGIN_MM) ** 2
         if prefilter and not near.any():
-            object_mm = np.repeat(obj[None], len(time_s), axis=0) if record else None
-            return SceneResult(NULL_EFFECT.copy(), False, None, 0, object_mm)
+            if not record:
+                return SceneResult(NULL_EFFECT.copy(), False, None, 0)
+            return SceneResult(NULL_EFFECT.copy(), False, None, 0, np.repeat(obj[None], len(time_s), axis=0),
+                               np.repeat(self.start_quat[None], len(time_s), axis=0))
 
         c, marker, body = self.client, self.marker, self.object
         dt = self.task.physics.time_step_s
@@ -159,14 +163,16 @@ class Scene:
         velocity = np.diff(path, axis=0) * (MM / dt)
         path_m = path * MM
         trace = np.empty((n_steps + 1, 3)) if record else None
+        quats = np.empty((n_steps + 1, 4)) if record else None
+        quat = self.start_quat
         if record:
-            trace[0] = obj
+            trace[0], quats[0] = obj, quat
         asleep, touched, first_contact, stepped, last = True, False, None, 0, 0
         for i in range(n_steps):
             if asleep and not near[i] and prefilter:
                 continue  # exact: nothing can change this step
             if record and i > last:
-                trace[last + 1:i + 1] = obj
+                trace[last + 1:i + 1], quats[last + 1:i + 1] = obj, quat
             pb.resetBasePositionAndOrientation(marker, path_m[i + 1], (0, 0, 0, 1), physicsClientId=c)
             pb.resetBaseVelocity(marker, velocity[i], (0, 0, 0), physicsClientId=c)
             close = near[i] if asleep else np.sum((path[i + 1] - obj) ** 2) < reach2
@@ -181,24 +187,23 @@ class Scene:
                         break
             was_asleep, asleep = asleep, self._asleep()
             if not (was_asleep and asleep):
-                obj = self._object_position_mm()
+                obj, quat = self._object_pose()
                 if asleep:  # at rest again: where can the rest of the path reach it?
                     near = np.sum((path[1:] - obj) ** 2, axis=1) < reach2
             if record:
-                trace[i + 1] = obj
+                trace[i + 1], quats[i + 1] = obj, quat
             last = i + 1
         if record and last < n_steps:
-            trace[last + 1:] = obj
+            trace[last + 1:], quats[last + 1:] = obj, quat
         if not touched:  # an untouched object has not moved: no solver drift counts as an effect
             obj = self.start_mm.copy()
             if record:
-                trace[:] = obj
+                trace[:], quats[:] = obj, self.start_quat
         effect = np.array([obj[0] - self.start_mm[0], obj[1] - self.start_mm[1], float(touched)])
-        object_mm = None
-        if record:
-            steps = np.minimum(np.round((time_s - time_s[0]) / dt).astype(int), n_steps)
-            object_mm = trace[steps]
-        return SceneResult(effect, touched, first_contact, stepped, object_mm)
+        if not record:
+            return SceneResult(effect, touched, first_contact, stepped)
+        steps = np.minimum(np.round((time_s - time_s[0]) / dt).astype(int), n_steps)
+        return SceneResult(effect, touched, first_contact, stepped, trace[steps], quats[steps])
 
 
 _SCENES: dict[str, Scene] = {}

@@ -1,0 +1,21 @@
+"""pybullet, imported once with its build banner kept off stderr (errors stay one line)."""
+
+import os
+import sys
+
+
+def _quiet_import():
+    sys.stderr.flush()
+    saved = os.dup(2)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        import pybullet
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+    return pybullet
+
+
+pb = _quiet_import()

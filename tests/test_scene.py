@@ -1,0 +1,146 @@
+"""The push scene: exact prefilter, determinism, replay, only the marker touches (SPEC section 4)."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from reuse import errors
+from reuse.environment import SimEnvironment, marker_path
+from reuse.scene import Scene, replay
+from reuse.task import Task, load_tasks, resolve_task
+from tests.conftest import random_commands
+
+
+@pytest.mark.slow
+def test_prefilter_equals_full_physics(tasks):
+    """>= 2000 random commands plus >= 200 that touch: prefiltered effects equal full physics
+    bit for bit (full physics steps every one of the 2400 physics steps)."""
+    rng = np.random.default_rng(7)
+    fast = SimEnvironment(tasks["cube"], prefilter=True)
+    full = SimEnvironment(tasks["cube"], prefilter=False)
+    checked, touching = 0, 0
+    while checked < 2000 or touching < 200:
+        x = random_commands(rng, 1)[0]
+        a = fast.execute(x).effect
+        if checked >= 2000 and a[2] == 0:
+            continue  # past the random block: search only for commands that touch
+        b = full.execute(x).effect
+        assert np.array_equal(a, b), (x.tolist(), a, b)
+        checked += 1
+        touching += int(a[2])
+    assert touching >= 200
+
+
+def test_untouched_effect_is_null_and_touched_moves(tasks, rng):
+    env = SimEnvironment(tasks["cube"])
+    effects = np.array([env.execute(x).effect for x in random_commands(rng, 400)])
+    untouched = effects[effects[:, 2] == 0]
+    assert np.all(untouched[:, :2] == 0.0)
+    touched = effects[effects[:, 2] == 1]
+    assert len(touched) > 0 and np.any(np.abs(touched[:, :2]) > 1.0)
+
+
+def test_object_stays_in_the_arena(tasks, rng):
+    """Walls and ceiling hold the object; the marker passes through them."""
+    env = SimEnvironment(tasks["ball"])
+    for x in random_commands(rng, 600):
+        dx, dy, _ = env.execute(x).effect
+        cx, cy = tasks["ball"].arena_centre_mm
+        px, py = tasks["ball"].position_mm
+        assert abs(px + dx - cx) <= 150 and abs(py + dy - cy) <= 150
+
+
+def _touching(env, rng, n=5):
+    found = []
+    while len(found) < n:
+        x = random_commands(rng, 1)[0]
+        if env.execute(x).effect[2]:
+            found.append(x)
+    return found
+
+
+def test_same_command_same_effect_in_any_order(tasks, rng):
+    env = SimEnvironment(tasks["cube"])
+    xs = _touching(env, rng)
+    first = [env.execute(x).effect for x in xs]
+    again = [env.execute(x).effect for x in reversed(xs)][::-1]
+    fresh = Scene(tasks["cube"])  # a second world in the same process
+    third = [fresh.run(*marker_path(x)[::2]).effect for x in xs]
+    for a, b, c in zip(first, again, third):
+        assert np.array_equal(a, b) and np.array_equal(a, c)
+
+
+def test_bit_identical_across_processes(tasks, rng, tmp_path):
+    env = SimEnvironment(tasks["ball"])
+    xs = _touching(env, rng, 3)
+    here = [env.execute(x).effect.tolist() for x in xs]
+    script = ("import json,sys; import numpy as np; from reuse.environment import SimEnvironment;"
+              "from reuse.task import load_tasks; env=SimEnvironment(load_tasks()['ball']);"
+              "xs=json.load(open(sys.argv[1]));"
+              "print(json.dumps([env.execute(np.array(x)).effect.tolist() for x in xs]))")
+    path = tmp_path / "xs.json"
+    path.write_text(json.dumps([x.tolist() for x in xs]))
+    out = subprocess.run([sys.executable, "-c", script, str(path)], capture_output=True, text=True, check=True)
+    there = json.loads(out.stdout.strip().splitlines()[-1])
+    assert here == there  # exact float equality via JSON round trip of repr
+
+
+def test_replay_runs_the_same_scene_code(tasks, rng):
+    env = SimEnvironment(tasks["cube"])
+    x = _touching(env, rng, 1)[0]
+    time_s, _, marker, _ = marker_path(x)
+    assert np.array_equal(replay(time_s, marker, tasks["cube"]).effect, env.execute(x).effect)
+
+
+def test_recording_has_every_sample(tasks, rng):
+    env = SimEnvironment(tasks["cube"])
+    x = _touching(env, rng, 1)[0]
+    out = env.execute(x, record=True)
+    frame = out.recording.to_frame()
+    assert len(frame) == 1001
+    assert list(frame.columns[:7]) == ["time_s", "q1", "q2", "q3", "q4", "q5", "q6"]
+    final = frame[["object_x", "object_y"]].iloc[-1].to_numpy()
+    start = frame[["object_x", "object_y"]].iloc[0].to_numpy()
+    assert np.allclose(final - start, out.effect[:2])
+    assert np.array_equal(env.execute(x).effect, out.effect)  # recording changes nothing
+
+
+def test_cube2_is_four_widths_right(tasks):
+    assert tasks["cube2"].position_mm == (245.0, -100.0)
+    assert Scene(tasks["cube2"]).start_mm[1] == pytest.approx(-100.0, abs=0.1)  # settles within 0.1 mm
+
+
+@pytest.mark.parametrize("name, size", [("cube45", 45.0), ("ball45", 45.0)])
+def test_hardware_objects(tasks, name, size):
+    scene = Scene(tasks[name])
+    assert tasks[name].size_mm == size
+    assert scene.start_mm[2] == pytest.approx(tasks[name].table_z_mm + size / 2, abs=0.1)
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"shape": "pyramid"}, "'shape'"),
+    ({"size_mm": -3}, "'size_mm'"),
+    ({"position_mm": [1]}, "'position_mm'"),
+    ({"physics": {"friction": 1}}, "unknown key 'friction'"),
+    ({"colour": "red"}, "unknown key 'colour'"),
+])
+def test_bad_task_definitions_are_named(tasks, change, message):
+    data = {**tasks["cube"].to_dict(), **change}
+    with pytest.raises(errors.ConfigError, match=message):
+        Task.from_dict(data, source="test")
+
+
+def test_task_json_round_trip(tasks):
+    assert resolve_task(tasks["ball"].to_json()) == tasks["ball"]
+    with pytest.raises(errors.ConfigError, match="unknown task 'bal'"):
+        resolve_task("bal")
+
+
+def test_tasks_file_errors_name_the_file(tmp_path):
+    bad = tmp_path / "tasks.yaml"
+    bad.write_text("tasks:\n  cube: {shape: cube, size_mm: 25, position_mm: [245, 0], mass_kg: 'x'}\n")
+    with pytest.raises(errors.ConfigError, match=r"tasks.yaml.*'mass_kg'"):
+        load_tasks(bad)

@@ -340,6 +340,7 @@ class ArmDriver:
         if q_deg.ndim != 2 or q_deg.shape[1] != len(self.ids):
             raise ReuseError(f"joint trajectory has shape {q_deg.shape}, expected (T, {len(self.ids)})")
         q, clamped = self.clamp(q_deg)
+        before = dict(self.stats)
         try:
             if not self.torque_enabled:
                 self.torque_on()
@@ -349,6 +350,8 @@ class ArmDriver:
             self.torque_off()
             raise
         log.clamped_samples = clamped
+        log.retries = self.stats["retries"] - before["retries"]  # approach and settle included
+        log.stats = {k: self.stats[k] - before[k] for k in self.stats}
         if not self.config.control["hold_between_interactions"]:
             self.torque_off()
         return log

@@ -1,0 +1,220 @@
+"""The arm driver on dynamixel-sdk against the emulated bus: configuration, the 100 Hz loop,
+tracking, soft limits, retries, error bits and torque off on every way out.
+
+The SDK packet timeout is widened to 500 ms here (tests only), so a loaded machine cannot turn
+a slow reply into a dropped one; most trajectories are short (0.5-2 s)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from reuse import arm, dmp
+from reuse.hardware import control_table as ct
+from reuse.hardware.config import load_config, validate
+from reuse.hardware.driver import ArmDriver, BusError, HardwareError, ServoError, speed_profile
+from reuse.hardware.emulator import BusEmulator, Fault, ServoBus
+
+TEST_TIMEOUT_MS = 500.0
+
+
+@pytest.fixture
+def emulator():
+    with BusEmulator() as emu:
+        yield emu
+
+
+@pytest.fixture
+def config():
+    return load_config()
+
+
+@pytest.fixture
+def driver(emulator, config):
+    with ArmDriver(config, port=emulator.port, packet_timeout_ms=TEST_TIMEOUT_MS) as d:
+        yield d
+
+
+def sweep(seconds=1.0, amplitude=20.0, rate=100.0):
+    """A smooth out-and-back move of every joint (degrees)."""
+    t = np.arange(int(seconds * rate) + 1) / rate
+    shape = np.sin(np.pi * t / t[-1]) ** 2
+    signs = np.array([1, -1, 1, -1, 1, -1])
+    return t, amplitude * shape[:, None] * signs
+
+
+def torques(emu):
+    return [s["torque"] for s in emu.snapshot()]
+
+
+def test_joint_map_round_trip_offsets_and_directions():
+    jm = ct.JointMap(np.array([0, 10, -20, 0, 0, 0]), np.array([1, 1, 1, -1, 1, 1]))
+    q = np.array([0.0, 0.0, 0.0, 30.0, -149.0, 149.0])
+    ticks = jm.to_ticks(q)
+    assert ticks.tolist() == [512, 522, 492, 512 - 102, 512 - 508, 512 + 508]
+    assert np.abs(jm.to_deg(ticks) - q).max() <= ct.DEG_PER_TICK / 2
+
+
+def test_speed_profile_follows_the_trajectory_with_a_floor():
+    q = np.zeros((5, 6))
+    q[2:, 0] = 6.0  # one 6 deg step between samples 1 and 2 at 100 Hz = 600 deg/s
+    units = speed_profile(q, 100.0, 2.0, 20)
+    assert units[1, 0] == units[2, 0] == min(int(np.ceil(2 * 600 / 6 / 0.111)), 1023)
+    assert units[0, 0] == units[4, 0] == 20 and (units[:, 1:] == 20).all()
+
+
+def test_open_checks_models_and_configures_every_servo(emulator, driver, config):
+    assert driver.models == [64, 64, 64, 28, 28, 28]
+    cw, ccw = config.joint_map.limit_ticks(config.soft_limits_deg)
+    for j, s in enumerate(emulator.snapshot()):
+        assert s["return_delay"] == 0
+        assert s["limits"] == (cw[j], ccw[j])
+        assert s["torque_limit"] == (716 if j == 3 else 512)  # 70 % joint 4, 50 % the others
+        assert not s["torque"]
+    servo = emulator.bus.servo(1)
+    assert servo.table[ct.CW_COMPLIANCE_MARGIN] == 1 and servo.table[ct.CCW_COMPLIANCE_SLOPE] == 32
+
+
+def test_wrong_model_is_named(config):
+    bus = ServoBus.arm(models=(64, 64, 64, 64, 28, 28))
+    with BusEmulator(bus) as emu:
+        with pytest.raises(HardwareError, match=r"servo 4 \(joint 4\) reports model number 64, expected 28 "
+                                                r"\(RX-28\) per servos.models\[3\]"):
+            ArmDriver(config, port=emu.port, packet_timeout_ms=TEST_TIMEOUT_MS).open()
+
+
+def test_missing_servo_is_named(config):
+    bus = ServoBus.arm(ids=(1, 2, 3, 4, 5), models=(64, 64, 64, 28, 28))
+    with BusEmulator(bus) as emu:
+        with pytest.raises(BusError, match=r"no servo answers ID 6 \(joint 6\)"):
+            ArmDriver(config, port=emu.port, packet_timeout_ms=50).open()
+
+
+def test_unopenable_port_is_one_clear_error(config):
+    with pytest.raises(HardwareError, match="cannot open serial port /nonexistent/tty"):
+        ArmDriver(config, port="/nonexistent/tty").open()
+
+
+def test_play_logs_every_cycle_and_holds_then_releases_torque(emulator, config):
+    t, q = sweep(1.0)
+    with ArmDriver(config, port=emulator.port, packet_timeout_ms=TEST_TIMEOUT_MS) as d:
+        log = d.play(t, q)
+        assert all(torques(emulator))  # hold_between_interactions: true
+        assert emulator.bus.packets > 0
+    assert not any(torques(emulator))  # torque off at the end
+    played = len(log.time_s)
+    assert played + log.skipped == len(t)
+    assert log.time_s[-1] == pytest.approx(t[-1])  # the last sample is always played
+    assert log.read_time_s.shape == log.measured_deg.shape == log.commanded_deg.shape == (played, 6)
+    assert np.all(np.diff(log.cycle_start_s) > 0)
+    assert np.all(log.read_time_s.min(axis=1) >= log.cycle_start_s)  # reads follow the sync write
+    assert np.all(np.diff(log.read_time_s, axis=1) > 0)              # one servo after the other
+    assert log.retries == 0
+    np.testing.assert_array_equal(log.commanded_ticks, config.joint_map.to_ticks(log.commanded_deg))
+
+
+def test_torque_off_after_each_trajectory_when_configured(emulator, config):
+    raw = config.to_dict()
+    raw["control"]["hold_between_interactions"] = False
+    with ArmDriver(validate(raw), port=emulator.port, packet_timeout_ms=TEST_TIMEOUT_MS) as d:
+        d.play(*sweep(0.3))
+        assert not any(torques(emulator))
+
+
+def test_ten_second_dmp_trajectory_is_tracked_within_the_stated_tolerance(emulator, driver, rng):
+    """The stated tracking tolerance on the emulator: RMS <= 1.5 deg and 95 % of cycles within
+    3 deg of the command (lag of a first-order servo at up to ~90 deg/s); measured ~0.75 / 1.5."""
+    b = dmp.motor_bounds()
+    while True:
+        x = rng.uniform(b[:, 0], b[:, 1])
+        t, q = dmp.joint_trajectories(x)
+        q, trunc = arm.truncate_self_collisions(q)
+        if not trunc.truncated and np.abs(q).max() > 40:
+            break
+    log = driver.play(t, q)
+    err = np.abs(log.tracking_error_deg())
+    assert np.sqrt((err ** 2).mean()) <= 1.5
+    assert np.percentile(err, 95) <= 3.0
+    # The arm really moved along the trajectory, in real time.
+    assert np.abs(log.measured_deg).max() > 35
+    assert log.cycle_start_s[-1] == pytest.approx(t[-1], abs=0.2)
+
+
+def test_commands_are_clamped_to_the_soft_limits(emulator, driver, config):
+    t, q = sweep(1.5, amplitude=125.0)  # beyond every joint's soft limit
+    log = driver.play(t, q)
+    soft = config.soft_limits_deg
+    assert log.clamped_samples > 0
+    assert (log.commanded_deg >= soft[:, 0] - 1e-9).all() and (log.commanded_deg <= soft[:, 1] + 1e-9).all()
+    assert all(s["error"] == 0 for s in emulator.snapshot())  # never an angle limit error
+
+
+def test_one_dropped_or_corrupt_reply_is_retried_and_counted(emulator, driver):
+    t, q = sweep(0.5)
+    emulator.inject(Fault("drop", 3, after=10))
+    emulator.inject(Fault("corrupt", 5, after=20))
+    emulator.inject(Fault("garble", 2, after=30))
+    emulator.inject(Fault("noise", 6, after=5))  # junk before the header: the SDK resyncs
+    log = driver.play(t, q)
+    assert log.retries == 3
+    assert log.stats["timeouts"] == 1 and log.stats["corrupt"] == 1 and log.stats["servo_checksum"] == 1
+    assert all(torques(emulator))  # the move went on
+
+
+@pytest.mark.parametrize("kind, servo, message", [
+    ("drop", 3, r"servo 3 \(joint 3\): no status packet \(timeout\) reading present position .* after 1 retry"),
+    ("corrupt", 5, r"servo 5 \(joint 5\): corrupt status packet reading present position"),
+])
+def test_a_second_failure_stops_the_arm(emulator, driver, kind, servo, message):
+    emulator.inject(Fault(kind, servo, count=2, after=15))
+    with pytest.raises(BusError, match=message):
+        driver.play(*sweep(0.5))
+    assert not any(torques(emulator))
+
+
+@pytest.mark.parametrize("kind, servo, bit", [
+    ("overload", 4, "overload"), ("overheat", 1, "overheating"), ("voltage", 6, "input voltage"),
+])
+def test_servo_error_bits_stop_the_arm_naming_servo_and_bit(emulator, driver, kind, servo, bit):
+    emulator.inject(Fault(kind, servo, after=20))
+    with pytest.raises(ServoError, match=rf"servo {servo} \(joint {servo}\) reported {bit} error") as info:
+        driver.play(*sweep(0.5))
+    assert info.value.servo_id == servo and info.value.bits == [bit]
+    assert not any(torques(emulator))
+
+
+def test_following_error_stops_a_blocked_arm(emulator, config):
+    slow = emulator.bus.servo(2)
+    slow.model = dataclasses.replace(slow.model, no_load_rpm=1.0)  # barely moves: as if blocked
+    raw = config.to_dict()
+    raw["control"]["max_following_error_deg"] = 8.0
+    with ArmDriver(validate(raw), port=emulator.port, packet_timeout_ms=TEST_TIMEOUT_MS) as d:
+        with pytest.raises(HardwareError, match=r"servo 2 \(joint 2\) is .* deg from its command .* "
+                                                r"control.max_following_error_deg = 8"):
+            d.play(*sweep(1.0, amplitude=30.0))
+        assert not any(torques(emulator))
+
+
+def test_ctrl_c_during_play_switches_torque_off(emulator, driver, monkeypatch):
+    calls = {"n": 0}
+    real = driver.read_ticks
+
+    def interrupted():
+        calls["n"] += 1
+        if calls["n"] == 40:
+            raise KeyboardInterrupt
+        return real()
+
+    monkeypatch.setattr(driver, "read_ticks", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        driver.play(*sweep(1.0))
+    assert not any(torques(emulator))
+
+
+def test_ramps_to_the_start_pose_when_the_arm_is_elsewhere(config):
+    start = [512 + 100, 512, 512, 512, 512, 512]  # joint 1 about 29 deg off
+    with BusEmulator(ServoBus.arm(positions=start)) as emu:
+        with ArmDriver(config, port=emu.port, packet_timeout_ms=TEST_TIMEOUT_MS) as d:
+            t = np.arange(11) / 100.0
+            log = d.play(t, np.zeros((11, 6)))
+            assert np.abs(log.measured_deg).max() < config.control["start_tolerance_deg"] + 1

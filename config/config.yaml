@@ -54,9 +54,19 @@ grid:
   cells: 20
   saliency_cells: 2
 
+# Learner (SPEC section 5): LWLR forward model and L-BFGS-B inverse, original setup.
+learner:
+  lwlr_k: null            # null: 2 d_M + 1 = 53
+  inverse_maxiter: 500
+  inverse_ftol: 1.0e-5
+  inverse_gtol: 1.0e-3
+  inverse_gradient: analytic
+  inverse_objective: squared
+
 # Nearest-neighbour evaluation (SPEC section 5).
 evaluation:
   n_goals: 150
+  test_seed: null         # null: derived from the task name (same goals for every run of a task)
   coverage_radius_mm: 12.5
 
 # Figures: seaborn style, and which runs the single-run figures show.

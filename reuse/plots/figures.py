@@ -94,9 +94,12 @@ def end_positions(panels, style: Style = Style(), limit_mm: float = 150.0):
     columns = ("all",) + STRATEGY_GROUPS
     fig, axes = plt.subplots(len(panels), len(columns), figsize=(2.9 * len(columns), 2.9 * len(panels)),
                              squeeze=False, sharex=True, sharey=True)
-    for row, (title, effects, _is_reuse) in enumerate(panels):
+    for row, (title, effects, is_reuse) in enumerate(panels):
         for col, group in enumerate(columns):
             ax = axes[row, col]
+            if group == "reuse" and not is_reuse:  # EXPLORE has no reuse babbling
+                ax.axis("off")
+                continue
             part = effects if group == "all" else effects[effects["group"] == group]
             salient = part[part["saliency"] > 0.5]
             colour = "0.3" if group == "all" else colours[group]

@@ -29,6 +29,11 @@ os.environ.update(
             [str(REPO)]
             + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
         ),
+        # One BLAS thread per job: -j sets the parallelism, and results do not depend on it.
+        **{
+            var: os.environ.get(var, "1")
+            for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+        },
         "PATH": os.pathsep.join(
             [str(Path(sys.executable).parent), os.environ.get("PATH", "")]
         ),
@@ -199,13 +204,22 @@ def canonical_hash(value, length=16):
 # -- code versions --------------------------------------------------------------------------
 # Each stage's code version hashes the source of the `reuse` modules it imports (transitively),
 # so editing an algorithm reruns that stage and, through its outputs, what follows.
+# `closure`: modules hashed with everything they import; `files`: hashed alone (the CLI modules
+# import every stage lazily, so following their imports would tie all stages together).
+_CLI = ["reuse.cli.learning", "reuse.cli", "reuse.__main__"]
 STAGE_MODULES = {
-    "explore": ["reuse.cli.learning", "reuse.exploration", "reuse.environment"],
-    "transfer": ["reuse.cli.learning", "reuse.exploration", "reuse.runfiles"],
-    "reuse": ["reuse.cli.learning", "reuse.exploration", "reuse.environment"],
-    "evaluate": ["reuse.cli.learning", "reuse.learning", "reuse.runfiles"],
-    "episode": ["reuse.cli.episode", "reuse.environment"],
-    "plots": ["reuse.plots", "reuse.provenance"],
+    "explore": {"closure": ["reuse.exploration.runner", "reuse.environment"], "files": _CLI},
+    "transfer": {"closure": ["reuse.exploration.transfer", "reuse.runfiles"], "files": _CLI},
+    "reuse": {
+        "closure": ["reuse.exploration.runner", "reuse.exploration.reuse", "reuse.environment"],
+        "files": _CLI,
+    },
+    "evaluate": {"closure": ["reuse.evaluation", "reuse.runfiles"], "files": _CLI},
+    "episode": {
+        "closure": ["reuse.environment", "reuse.trajectory", "reuse.dmp"],
+        "files": ["reuse.cli.episode", "reuse.cli", "reuse.__main__"],
+    },
+    "plots": {"closure": ["reuse.plots", "reuse.provenance", "reuse.trajectory"], "files": []},
 }
 
 
@@ -238,37 +252,37 @@ def _imports(name, path):
     return {m for m in found if m == "reuse" or m.startswith("reuse.")}
 
 
-def module_closure(names):
-    """Files of the given modules, their parent packages and every `reuse` module they import."""
-    todo, files = list(names), {}
+def module_closure(names, files=()):
+    """Files of the given modules, their parent packages' __init__ files and every `reuse`
+    module they import; a package given by name stands for all its modules."""
+    todo = [(n, True) for n in names]
+    for n in names:
+        path = _module_file(n)
+        if path is None:
+            raise WorkflowError(f"code version: module {n} not found under {REPO}")
+        if path.name == "__init__.py":
+            todo += [(f"{n}.{p.stem}", True) for p in path.parent.glob("*.py") if p.name != "__init__.py"]
+    todo += [(n, False) for n in files]
+    found = {}
     while todo:
-        name = todo.pop()
-        if name in files:
+        name, follow = todo.pop()
+        if name in found and (found[name][1] or not follow):
             continue
         path = _module_file(name)
-        files[name] = path
+        found[name] = (path, follow)
         if path is None:
             continue
         parts = name.split(".")
-        todo.extend(".".join(parts[:i]) for i in range(1, len(parts)))
-        if (
-            path.name == "__init__.py"
-        ):  # a package entry point stands for all its modules
-            todo.extend(
-                f"{name}.{p.stem}"
-                for p in path.parent.glob("*.py")
-                if p.name != "__init__.py"
-            )
-            todo.extend(
-                f"{name}.{p.parent.name}" for p in path.parent.glob("*/__init__.py")
-            )
-        todo.extend(_imports(name, path))
-    return sorted(str(p.relative_to(REPO)) for p in files.values() if p is not None)
+        todo.extend((".".join(parts[:i]), False) for i in range(1, len(parts)))
+        if follow:
+            todo.extend((m, True) for m in _imports(name, path))
+    return sorted(str(p.relative_to(REPO)) for p, _ in found.values() if p is not None)
 
 
 def code_version(stage):
     h = hashlib.sha256()
-    for rel in module_closure(STAGE_MODULES[stage]):
+    spec = STAGE_MODULES[stage]
+    for rel in module_closure(spec["closure"], spec["files"]):
         h.update(rel.encode() + b"\0" + (REPO / rel).read_bytes() + b"\0")
     return h.hexdigest()[:16]
 
@@ -362,6 +376,28 @@ def reuse_seed(w):
     return int(config["seeds"]["reuse"]) + int(w.rep)
 
 
+def learner_flags():
+    """The learner's options as CLI flags (a plain string; null lwlr_k means the default)."""
+    lr = config["learner"]
+    flags = [] if lr["lwlr_k"] is None else [f"--lwlr-k {int(lr['lwlr_k'])}"]
+    flags += [
+        f"--inverse-maxiter {int(lr['inverse_maxiter'])}",
+        f"--inverse-ftol {float(lr['inverse_ftol'])!r}",
+        f"--inverse-gtol {float(lr['inverse_gtol'])!r}",
+        f"--inverse-gradient {lr['inverse_gradient']}",
+        f"--inverse-objective {lr['inverse_objective']}",
+    ]
+    return " ".join(flags)
+
+
+def evaluation_flags():
+    ev = config["evaluation"]
+    flags = [f"--n-goals {int(ev['n_goals'])}", f"--coverage-radius-mm {float(ev['coverage_radius_mm'])!r}"]
+    if ev["test_seed"] is not None:
+        flags.append(f"--test-seed {int(ev['test_seed'])}")
+    return " ".join(flags)
+
+
 def algorithm_params():
     """The SPEC section 1 values as plain scalars (for figure provenance)."""
     return {
@@ -374,6 +410,8 @@ def algorithm_params():
         "grid_saliency_cells": int(config["grid"]["saliency_cells"]),
         "n_goals": int(config["evaluation"]["n_goals"]),
         "coverage_radius_mm": float(config["evaluation"]["coverage_radius_mm"]),
+        "test_seed": config["evaluation"]["test_seed"],
+        "learner": learner_flags(),
     }
 
 
@@ -470,10 +508,11 @@ def same_place(pair):
     return [float(v) for v in a] == [float(v) for v in b]
 
 
-def figure_params(pairs, **extra):
+def figure_params(pairs, fig, **extra):
     """The plain-typed params every figure rule shares."""
     return dict(
-        config_hash=figure_config_hash(pairs, extra or None),
+        fig=fig,
+        config_hash=figure_config_hash(pairs, {"fig": fig, **extra}),
         code=CODE["plots"],
         code_all=figure_code_version(),
         stage_code=stage_code_json(),

@@ -12,12 +12,11 @@ rule evaluate_explore:
         "../envs/reuse.yaml"
     params:
         task=lambda w: TASK_JSON[w.task],
-        n_goals=config["evaluation"]["n_goals"],
-        radius=config["evaluation"]["coverage_radius_mm"],
+        evaluation=evaluation_flags(),
         code=CODE["evaluate"],
     shell:
         "python -m reuse evaluate --task {params.task:q} --run {input.run}"
-        " --n-goals {params.n_goals} --coverage-radius {params.radius}"
+        " {params.evaluation}"
         " --out {output.evaluation} > {log} 2>&1"
 
 
@@ -32,10 +31,9 @@ rule evaluate_reuse:
         "../envs/reuse.yaml"
     params:
         task=lambda w: TASK_JSON[PAIR[w.pair]["target"]],
-        n_goals=config["evaluation"]["n_goals"],
-        radius=config["evaluation"]["coverage_radius_mm"],
+        evaluation=evaluation_flags(),
         code=CODE["evaluate"],
     shell:
         "python -m reuse evaluate --task {params.task:q} --run {input.run}"
-        " --n-goals {params.n_goals} --coverage-radius {params.radius}"
+        " {params.evaluation}"
         " --out {output.evaluation} > {log} 2>&1"

@@ -18,9 +18,10 @@ rule explore:
         p_random=config["explore"]["p_random"],
         grid_cells=config["grid"]["cells"],
         saliency_cells=config["grid"]["saliency_cells"],
+        learner=learner_flags(),
         code=CODE["explore"],
     shell:
         "python -m reuse explore --task {params.task:q} --seed {params.seed} --n {params.n}"
         " --k-boot {params.k_boot} --p-goal {params.p_goal} --p-random {params.p_random}"
         " --grid-cells {params.grid_cells} --saliency-cells {params.saliency_cells}"
-        " --out {output.run} > {log} 2>&1"
+        " {params.learner} --out {output.run} > {log} 2>&1"

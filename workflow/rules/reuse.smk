@@ -21,10 +21,11 @@ rule reuse_babbling:
         p_transfer=config["reuse"]["p_transfer"],
         grid_cells=config["grid"]["cells"],
         saliency_cells=config["grid"]["saliency_cells"],
+        learner=learner_flags(),
         code=CODE["reuse"],
     shell:
         "python -m reuse reuse --task {params.task:q} --bins {input.bins} --seed {params.seed}"
         " --n {params.n} --k-boot {params.k_boot} --p-goal {params.p_goal}"
         " --p-random {params.p_random} --p-transfer {params.p_transfer}"
         " --grid-cells {params.grid_cells} --saliency-cells {params.saliency_cells}"
-        " --out {output.run} > {log} 2>&1"
+        " {params.learner} --out {output.run} > {log} 2>&1"

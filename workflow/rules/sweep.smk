@@ -21,12 +21,13 @@ rule sweep_explore:
         p_random=config["explore"]["p_random"],
         grid_cells=lambda w: int(w.grid),
         saliency_cells=config["grid"]["saliency_cells"],
+        learner=learner_flags(),
         code=CODE["explore"],
     shell:
         "python -m reuse explore --task {params.task:q} --seed {params.seed} --n {params.n}"
         " --k-boot {params.k_boot} --p-goal {params.p_goal} --p-random {params.p_random}"
         " --grid-cells {params.grid_cells} --saliency-cells {params.saliency_cells}"
-        " --out {output.run} > {log} 2>&1"
+        " {params.learner} --out {output.run} > {log} 2>&1"
 
 
 rule sweep_transfer_bins:
@@ -74,13 +75,14 @@ rule sweep_reuse_babbling:
         p_transfer=lambda w: float(w.p_transfer),
         grid_cells=lambda w: int(w.grid),
         saliency_cells=config["grid"]["saliency_cells"],
+        learner=learner_flags(),
         code=CODE["reuse"],
     shell:
         "python -m reuse reuse --task {params.task:q} --bins {input.bins} --seed {params.seed}"
         " --n {params.n} --k-boot {params.k_boot} --p-goal {params.p_goal}"
         " --p-random {params.p_random} --p-transfer {params.p_transfer}"
         " --grid-cells {params.grid_cells} --saliency-cells {params.saliency_cells}"
-        " --out {output.run} > {log} 2>&1"
+        " {params.learner} --out {output.run} > {log} 2>&1"
 
 
 rule sweep_evaluate_explore:
@@ -97,12 +99,11 @@ rule sweep_evaluate_explore:
         "../envs/reuse.yaml"
     params:
         task=lambda w: TASK_JSON[w.simtask],
-        n_goals=config["evaluation"]["n_goals"],
-        radius=config["evaluation"]["coverage_radius_mm"],
+        evaluation=evaluation_flags(),
         code=CODE["evaluate"],
     shell:
         "python -m reuse evaluate --task {params.task:q} --run {input.run}"
-        " --n-goals {params.n_goals} --coverage-radius {params.radius}"
+        " {params.evaluation}"
         " --out {output.evaluation} > {log} 2>&1"
 
 
@@ -122,12 +123,11 @@ rule sweep_evaluate_reuse:
         "../envs/reuse.yaml"
     params:
         task=lambda w: TASK_JSON[SWEEP_PAIR[w.pair]["target"]],
-        n_goals=config["evaluation"]["n_goals"],
-        radius=config["evaluation"]["coverage_radius_mm"],
+        evaluation=evaluation_flags(),
         code=CODE["evaluate"],
     shell:
         "python -m reuse evaluate --task {params.task:q} --run {input.run}"
-        " --n-goals {params.n_goals} --coverage-radius {params.radius}"
+        " {params.evaluation}"
         " --out {output.evaluation} > {log} 2>&1"
 
 

@@ -240,6 +240,40 @@ properties:
         maximum: 10
         default: 2
         description: Cells along the saliency axis (TRANSFER).
+  learner:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: LWLR forward model and L-BFGS-B inverse model of EXPLORE and REUSE (SPEC section 5).
+    properties:
+      lwlr_k:
+        type: [integer, "null"]
+        minimum: 1
+        default: null
+        description: LWLR neighbours k; null means 2 d_M + 1 (53).
+      inverse_maxiter:
+        type: integer
+        minimum: 1
+        default: 500
+        description: L-BFGS-B maxiter (original setup 500).
+      inverse_ftol:
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0e-5
+        description: L-BFGS-B ftol (original setup 1e-5).
+      inverse_gtol:
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0e-3
+        description: L-BFGS-B gtol (original setup 1e-3).
+      inverse_gradient:
+        enum: [analytic, finite-difference]
+        default: analytic
+        description: Gradient of the LWLR prediction (exact Jacobian, or finite differences as originally).
+      inverse_objective:
+        enum: [squared, norm]
+        default: squared
+        description: Minimise the squared distance to the goal, or its norm.
   evaluation:
     type: object
     additionalProperties: false
@@ -252,6 +286,11 @@ properties:
         maximum: 100000
         default: 150
         description: Size of the fixed test set E (goals uniform in the (dx, dy) box, saliency 1).
+      test_seed:
+        type: [integer, "null"]
+        minimum: 0
+        default: null
+        description: Seed of the test goals; null derives it from the task name (same for every run of a task).
       coverage_radius_mm:
         type: number
         exclusiveMinimum: 0

@@ -137,3 +137,33 @@ def test_bad_input_gives_one_line_errors(chain, tmp_path):
     _one_line_error(_cli("evaluate", "--task", "cube", "--run", str(chain / "tgt.parquet"),
                          "--out", str(tmp_path / "e.parquet")), "tgt.parquet", "'task'", "'ball'")
     assert not (tmp_path / "x.parquet").exists() and not (tmp_path / "e.parquet").exists()
+
+
+def test_progress_bar_only_on_a_terminal(tmp_path):
+    import fcntl
+    import pty
+    import struct
+    import termios
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    args = [sys.executable, "-m", "reuse", "explore", "--task", "cube", "--seed", "1", "--n", "6", "--k-boot", "6"]
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # a sized terminal
+    proc = subprocess.Popen(args + ["--out", str(tmp_path / "tty.parquet")], env=env, cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=slave)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:  # the child closed the terminal
+            break
+        if not data:
+            break
+        chunks.append(data)
+    proc.wait()
+    os.close(master)
+    assert proc.returncode == 0
+    assert b"6/6" in b"".join(chunks)  # tqdm drew the bar on the terminal
+    piped = _cli(*args[3:], "--out", str(tmp_path / "pipe.parquet"))
+    assert piped.returncode == 0 and "6/6" not in piped.stderr and "it/s" not in piped.stderr

@@ -182,8 +182,11 @@ def _environment(args, task):
     if args.backend == "hardware":
         from ..hardware.hybrid import make_hybrid_environment
 
+        # the hybrid backend's own per-interaction journal (arm logs, captures) beside the output,
+        # one folder per run so that runs sharing an output folder never mix
+        out = Path(args.out).resolve()
         return make_hybrid_environment(task, args.hardware_config, port=args.port,
-                                       journal_dir=str(Path(args.out).resolve().parent))
+                                       journal_dir=str(out.with_name(out.name + ".hardware")))
     if args.port is not None:
         raise ConfigError("--port is only used with --backend hardware")
     from ..environment import SimEnvironment

@@ -195,3 +195,9 @@ def test_parameters_are_validated():
         ExplorationParams(k_boot=-1)
     with pytest.raises(ConfigError, match="inverse_gradient"):
         ExplorationParams(inverse_gradient="x")
+
+
+def test_k_boot_zero_starts_with_motor_babbling_then_goals():
+    steps = explore(AnalyticEnvironment(), ExplorationParams(n=10, k_boot=0, p_goal=1.0, **FAST), seed=0)
+    assert steps[0].strategy == "motor"
+    assert all(s.strategy.startswith("goal") for s in steps[1:])

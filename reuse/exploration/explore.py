@@ -140,7 +140,8 @@ class Explorer:
     def choose(self) -> tuple[str, np.ndarray, np.ndarray | None, int | None]:
         """(strategy, command, goal, source_row) for the next step."""
         p, rng = self.params, self.rng
-        if self.t < p.k_boot or rng.random() >= p.p_goal:
+        # with no observation yet (K_boot = 0) there is no model to invert: motor babbling
+        if self.t < p.k_boot or self.t == 0 or rng.random() >= p.p_goal:
             if self.bins is not None and rng.random() < p.p_transfer:
                 from .reuse import reuse_babbling
 

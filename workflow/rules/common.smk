@@ -96,6 +96,14 @@ def check_semantics(cfg):
         raise config_error(
             "explore.k_boot", f"{cfg['explore']['k_boot']} exceeds n = {n}"
         )
+    for name, spec in tasks.items():
+        if spec["backend"] == "hardware":
+            if not spec.get("runs_dir"):
+                raise config_error(
+                    f"tasks.{name}.runs_dir",
+                    "backend hardware needs a folder of recorded run files",
+                )
+            recorded_runs(spec["runs_dir"], f"tasks.{name}.runs_dir", reps)
     for i, pair in enumerate(cfg["pairs"]):
         for end in ("source", "target"):
             if pair[end] not in tasks:
@@ -114,14 +122,6 @@ def check_semantics(cfg):
     labels = [pair_label(p) for p in cfg["pairs"]]
     if len(set(labels)) != len(labels):
         raise config_error("pairs", "a source -> target pair is listed twice")
-    for name, spec in tasks.items():
-        if spec["backend"] == "hardware":
-            if not spec.get("runs_dir"):
-                raise config_error(
-                    f"tasks.{name}.runs_dir",
-                    "backend hardware needs a folder of recorded run files",
-                )
-            recorded_runs(spec["runs_dir"], f"tasks.{name}.runs_dir", reps)
     t0, t1 = cfg["plots"]["early_window"]
     if not t0 <= t1 <= n:
         raise config_error(
@@ -208,10 +208,20 @@ def canonical_hash(value, length=16):
 # import every stage lazily, so following their imports would tie all stages together).
 _CLI = ["reuse.cli.learning", "reuse.cli", "reuse.__main__"]
 STAGE_MODULES = {
-    "explore": {"closure": ["reuse.exploration.runner", "reuse.environment"], "files": _CLI},
-    "transfer": {"closure": ["reuse.exploration.transfer", "reuse.runfiles"], "files": _CLI},
+    "explore": {
+        "closure": ["reuse.exploration.runner", "reuse.environment"],
+        "files": _CLI,
+    },
+    "transfer": {
+        "closure": ["reuse.exploration.transfer", "reuse.runfiles"],
+        "files": _CLI,
+    },
     "reuse": {
-        "closure": ["reuse.exploration.runner", "reuse.exploration.reuse", "reuse.environment"],
+        "closure": [
+            "reuse.exploration.runner",
+            "reuse.exploration.reuse",
+            "reuse.environment",
+        ],
         "files": _CLI,
     },
     "evaluate": {"closure": ["reuse.evaluation", "reuse.runfiles"], "files": _CLI},
@@ -219,7 +229,10 @@ STAGE_MODULES = {
         "closure": ["reuse.environment", "reuse.trajectory", "reuse.dmp"],
         "files": ["reuse.cli.episode", "reuse.cli", "reuse.__main__"],
     },
-    "plots": {"closure": ["reuse.plots", "reuse.provenance", "reuse.trajectory"], "files": []},
+    "plots": {
+        "closure": ["reuse.plots", "reuse.provenance", "reuse.trajectory"],
+        "files": [],
+    },
 }
 
 
@@ -261,7 +274,11 @@ def module_closure(names, files=()):
         if path is None:
             raise WorkflowError(f"code version: module {n} not found under {REPO}")
         if path.name == "__init__.py":
-            todo += [(f"{n}.{p.stem}", True) for p in path.parent.glob("*.py") if p.name != "__init__.py"]
+            todo += [
+                (f"{n}.{p.stem}", True)
+                for p in path.parent.glob("*.py")
+                if p.name != "__init__.py"
+            ]
     todo += [(n, False) for n in files]
     found = {}
     while todo:
@@ -392,7 +409,10 @@ def learner_flags():
 
 def evaluation_flags():
     ev = config["evaluation"]
-    flags = [f"--n-goals {int(ev['n_goals'])}", f"--coverage-radius-mm {float(ev['coverage_radius_mm'])!r}"]
+    flags = [
+        f"--n-goals {int(ev['n_goals'])}",
+        f"--coverage-radius-mm {float(ev['coverage_radius_mm'])!r}",
+    ]
     if ev["test_seed"] is not None:
         flags.append(f"--test-seed {int(ev['test_seed'])}")
     return " ".join(flags)

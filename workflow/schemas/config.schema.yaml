@@ -31,6 +31,13 @@ $defs:
           Folder of recorded REUSE run files for this pair (required when the target's backend is
           hardware; the workflow then never produces them). Files are taken in sorted name order,
           one per repetition.
+  simple_pair:
+    type: object
+    additionalProperties: false
+    required: [source, target]
+    properties:
+      source: {$ref: "#/$defs/task_name", description: Source task (a key of `tasks`).}
+      target: {$ref: "#/$defs/task_name", description: Target task (a key of `tasks`).}
   xy:
     type: array
     items: {type: number}
@@ -341,13 +348,9 @@ properties:
         default: {source: ball, target: cube, repetition: 0}
         description: Pair and repetition whose first salient reused command Fig. 4 replays.
       fig6:
-        type: object
-        additionalProperties: false
+        $ref: "#/$defs/simple_pair"
         default: {source: cube, target: cube2}
         description: The dissimilar pair of Fig. 6 (robustness).
-        properties:
-          source: {$ref: "#/$defs/task_name", description: Source task.}
-          target: {$ref: "#/$defs/task_name", description: Target task.}
       fig7:
         $ref: "#/$defs/pair_ref"
         default: {source: cube, target: ball, repetition: 0}
@@ -373,7 +376,7 @@ properties:
       pairs:
         type: array
         minItems: 1
-        items: {$ref: "#/$defs/pair"}
+        items: {$ref: "#/$defs/simple_pair"}
         default: [{source: cube, target: ball}]
         description: Pairs swept (simulated tasks only).
       p_transfer:

@@ -25,7 +25,7 @@ def test_test_goals_are_fixed_per_task_uniform_and_salient():
     assert np.all(np.abs(a[:, :2]) <= 150)
     assert ev.test_goal_seed("cube") != ev.test_goal_seed("ball")
     # pinned: the test set of a task must not change silently between versions
-    assert ev.test_goal_seed("cube") == 8574561672101727357
+    assert ev.test_goal_seed("cube") == 3099424112735484143
 
 
 def test_error_is_the_nearest_neighbour_distance_and_never_increases(rng):

@@ -26,7 +26,8 @@ control:
   approach_speed_deg_s: 30.0  # slow ramp to the start pose when the arm is elsewhere
   start_tolerance_deg: 2.0
   settle_s: 0.2
-  max_following_error_deg: 25.0     # measured vs commanded, beyond it the arm is stopped
+  max_following_error_deg: 25.0     # measured vs commanded: beyond it for longer than ...
+  following_error_window_s: 0.2     # ... this (a host stall recovers, a blocked arm does not), stop
   hold_between_interactions: true   # false: torque off after every trajectory
 capture:
   source: fk                  # fk (measured joints -> forward kinematics) | natnet | motive-csv

@@ -141,7 +141,7 @@ def test_ten_second_dmp_trajectory_is_tracked_within_the_stated_tolerance(emulat
 
 
 def test_commands_are_clamped_to_the_soft_limits(emulator, driver, config):
-    t, q = sweep(1.5, amplitude=125.0)  # beyond every joint's soft limit
+    t, q = sweep(2.0, amplitude=125.0)  # beyond every joint's soft limit
     log = driver.play(t, q)
     soft = config.soft_limits_deg
     assert log.clamped_samples > 0
@@ -190,7 +190,7 @@ def test_following_error_stops_a_blocked_arm(emulator, config):
     raw["control"]["max_following_error_deg"] = 8.0
     with ArmDriver(validate(raw), port=emulator.port, packet_timeout_ms=TEST_TIMEOUT_MS) as d:
         with pytest.raises(HardwareError, match=r"servo 2 \(joint 2\) is .* deg from its command .* "
-                                                r"control.max_following_error_deg = 8"):
+                                                r"control.max_following_error_deg = 8 for 0.2 s"):
             d.play(*sweep(1.0, amplitude=30.0))
         assert not any(torques(emulator))
 

@@ -108,10 +108,10 @@ def measured_joints_on(log, grid: np.ndarray) -> np.ndarray:
 
 
 def fk_path(log, duration_s: float, rate_hz: float) -> MarkerPath:
-    """Forward kinematics of the measured joint angles, resampled to the scene grid."""
+    """Forward kinematics of the measured joint angles resampled to the scene grid (so the
+    recording's marker path is exactly FK of its joint angles)."""
     grid = scene_grid(duration_s, rate_hz)
-    tip = forward_kinematics(np.asarray(log.measured_deg, float))
-    return MarkerPath(grid, resample(joint_times(log), tip, grid), "fk")
+    return MarkerPath(grid, forward_kinematics(measured_joints_on(log, grid)), "fk")
 
 
 def estimate_offset(time_s: np.ndarray, points_mm: np.ndarray, reference: MarkerPath,

@@ -47,6 +47,7 @@ DEFAULTS = {
         "start_tolerance_deg": 2.0,
         "settle_s": 0.2,
         "max_following_error_deg": 25.0,
+        "following_error_window_s": 0.2,
         "hold_between_interactions": True,
     },
     "capture": {
@@ -251,6 +252,8 @@ def validate(data: dict | None, source: str = "hardware config") -> HardwareConf
     control["settle_s"] = c.number("control.settle_s", control["settle_s"], 0, 10)
     control["max_following_error_deg"] = c.number("control.max_following_error_deg",
                                                    control["max_following_error_deg"], 1, 300)
+    control["following_error_window_s"] = c.number("control.following_error_window_s",
+                                                    control["following_error_window_s"], 0, 5)
     c.boolean("control.hold_between_interactions", control["hold_between_interactions"])
 
     c.string("capture.source", capture["source"], CAPTURE_SOURCES)

@@ -379,6 +379,8 @@ class ArmDriver:
         speeds = speed_profile(q, self.rate_hz, c["speed_factor"], c["min_speed_units"])
         period = 1.0 / self.rate_hz
         limit = c["max_following_error_deg"]
+        window = c["following_error_window_s"]
+        over_since = None  # time the following error first exceeded the limit, in this episode
         index, starts, work = np.empty(n, np.int64), np.empty(n), np.empty(n)
         read_t, meas = np.empty((n, m)), np.empty((n, m), dtype=np.int64)
         retries0, overruns, played, k = self.stats["retries"], 0, 0, 0
@@ -397,12 +399,16 @@ class ArmDriver:
             starts[played], index[played] = start - t0, k
             if check_following:
                 err = np.abs(self.jm.to_deg(meas[played]) - q[k])
-                if err.max() > limit:
+                if err.max() <= limit:
+                    over_since = None
+                elif over_since is None:
+                    over_since = start
+                if over_since is not None and start - over_since >= window:
                     j = int(err.argmax())
                     self._fail(HardwareError(
                         f"servo {self.ids[j]} (joint {j + 1}) is {err[j]:.1f} deg from its command at "
-                        f"t = {k * period:.2f} s, more than control.max_following_error_deg = {limit:g}: "
-                        f"blocked or overloaded arm; torque switched off on all servos"))
+                        f"t = {k * period:.2f} s, more than control.max_following_error_deg = {limit:g} for "
+                        f"{window:g} s: blocked or overloaded arm; torque switched off on all servos"))
             played += 1
             k += 1
         idx = index[:played]

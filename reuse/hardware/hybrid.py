@@ -112,7 +112,7 @@ class HybridEnvironment:
     records_marker_paths = True
 
     def __init__(self, task: Task, config: HardwareConfig, port: str | None = None, journal_dir=None,
-                 prefilter: bool = True, packet_timeout_ms: float | None = None,
+                 prefilter: bool = True, packet_timeout_ms: float | None = None, resume: bool = True,
                  dmp_params: dmp.DmpParams = dmp.DEFAULT_DMP):
         self.task = task
         self.config = config.with_port(port)
@@ -124,7 +124,7 @@ class HybridEnvironment:
         if journal_dir is None:
             journal_dir = Path(self.config.journal_dir) / task.name
         self.journal = InteractionJournal(journal_dir, {"task": task.to_dict(), "backend": self.backend,
-                                                        "hardware": self.config.to_dict()})
+                                                        "hardware": self.config.to_dict()}, resume=resume)
         self.replayed_from_journal = 0
         self.driver = ArmDriver(self.config, packet_timeout_ms=packet_timeout_ms)
         self.source = None
@@ -219,5 +219,6 @@ def make_hybrid_environment(task: Task, config_path=None, port: str | None = Non
     """The hardware backend of `reuse explore/reuse --backend hardware` (docs/INTERFACES.md).
 
     `config_path` None means config/hardware.yaml; `port` overrides bus.port; `journal_dir`
-    None means <journal.directory>/<task name>."""
+    None means <journal.directory>/<task name>. Keywords go to HybridEnvironment, e.g.
+    resume=False to archive an existing journal instead of answering from it."""
     return HybridEnvironment(task, load_config(config_path), port=port, journal_dir=journal_dir, **kw)

@@ -6,7 +6,9 @@ It is written (temp file, fsync, rename) before `execute` returns, so a crash, a
 or Ctrl-C loses no finished interaction. Reopening the journal indexes finished interactions
 by the SHA-256 of their command: when a resumed run asks for a command that was already
 played, the environment returns the journalled outcome instead of moving the arm again.
-`session.json` pins the task and hardware config the journal belongs to.
+`hardware_session.json` pins the task and backend the journal belongs to. Opening with
+resume=False archives an existing journal into a `hardware_archive_<UTC time>/` subfolder
+(nothing is deleted) and starts a new one.
 """
 
 from __future__ import annotations
@@ -22,8 +24,8 @@ import numpy as np
 from ..atomic import atomic_path
 from ..errors import ConfigError
 
-SESSION = "session.json"
-PREFIX = "interaction_"
+SESSION = "hardware_session.json"  # names that cannot clash with a run's own files in a shared folder
+PREFIX = "hardware_interaction_"
 
 
 def command_key(command) -> str:
@@ -42,10 +44,12 @@ def _fsync_dir(path: Path) -> None:
 
 
 class InteractionJournal:
-    def __init__(self, directory, session: dict):
+    def __init__(self, directory, session: dict, resume: bool = True):
         self.dir = Path(directory)
         self.dir.mkdir(parents=True, exist_ok=True)
         path = self.dir / SESSION
+        if not resume and path.exists():
+            self._archive()
         if path.exists():
             stored = json.loads(path.read_text())
             for key in ("task", "backend"):
@@ -64,6 +68,14 @@ class InteractionJournal:
                 record = json.loads(str(z["record"]))
             if record["status"] == "ok":
                 self._done.setdefault(record["command_sha256"], f)
+
+    def _archive(self) -> None:
+        stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%S%fZ")
+        archive = self.dir / f"hardware_archive_{stamp}"
+        archive.mkdir()
+        for f in [self.dir / SESSION, *self.dir.glob(f"{PREFIX}*.npz")]:
+            os.replace(f, archive / f.name)
+        _fsync_dir(self.dir)
 
     def __len__(self) -> int:
         return self.count

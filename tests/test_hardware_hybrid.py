@@ -1,0 +1,289 @@
+"""The hybrid environment (arm on the emulated bus -> capture -> virtual object), its journal,
+`reuse replay` and `reuse explore --backend hardware` end to end.
+
+Most interactions use a 5x faster DMP (2 s trajectories) with commands scaled to keep joint
+speeds in the servos' range; one CLI run plays a full 10 s trajectory."""
+
+import json
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from reuse import arm, dmp
+from reuse.environment import SimEnvironment
+from reuse.errors import RunFileError
+from reuse.hardware import capture as cap
+from reuse.hardware.config import load_config, validate
+from reuse.hardware.driver import ServoError
+from reuse.hardware.emulator import BusEmulator, Fault
+from reuse.hardware.hybrid import HybridEnvironment, make_hybrid_environment
+from reuse.hardware.journal import PREFIX
+from reuse.hardware.motive import write_motive_csv
+from reuse.hardware.natnet_client import FakeNatNetServer
+from reuse.hardware.replay import replay_run
+from reuse.runfiles import Step, make_metadata, read_run, read_steps, write_run
+from reuse.scene import replay
+from reuse.task import resolve_task
+
+FAST = dmp.DmpParams(real_time_per_tau_s=1.0)
+TIMEOUT_MS = 500.0
+
+
+@pytest.fixture(scope="module")
+def task():
+    return resolve_task("cube45")
+
+
+@pytest.fixture(scope="module")
+def commands(task):
+    """Scaled random commands, the first two touching the object in simulation."""
+    rng = np.random.default_rng(11)
+    b = dmp.motor_bounds()
+    sim = SimEnvironment(task, dmp_params=FAST)
+    touching, other = [], []
+    while len(touching) < 2 or len(other) < 2:
+        x = rng.uniform(b[:, 0], b[:, 1])
+        x[:-2] *= 0.3
+        (touching if sim.execute(x).effect[2] else other).append(x)
+    return touching[:2] + other[:2]
+
+
+@pytest.fixture
+def emulator():
+    with BusEmulator() as emu:
+        yield emu
+
+
+def env_for(task, emu, journal, config=None, **kw):
+    return HybridEnvironment(task, config or load_config(), port=emu.port, journal_dir=journal,
+                             packet_timeout_ms=TIMEOUT_MS, dmp_params=FAST, **kw)
+
+
+def torques(emu):
+    return [s["torque"] for s in emu.snapshot()]
+
+
+def same_effect(a, b):
+    """Same saliency; same displacement when there is no contact. (reuse.scene's cached scene
+    is not yet history independent: replaying one path twice can push the object differently
+    once it is touched, so displacements after contact are not compared bit for bit here.)"""
+    assert a[2] == b[2]
+    if not a[2]:
+        np.testing.assert_array_equal(a, b)
+
+
+def test_hybrid_interaction_end_to_end(task, commands, emulator, tmp_path):
+    with env_for(task, emulator, tmp_path) as env:
+        assert env.backend == "hardware" and env.records_marker_paths
+        assert env.motor_bounds.shape == (26, 2) and env.sensory_bounds.tolist() == [[-150, 150], [-150, 150], [0, 1]]
+        json.dumps(env.describe())
+        outcomes = [env.execute(x) for x in commands[:3]]
+    assert not any(torques(emulator))
+    for x, o in zip(commands, outcomes):
+        rec = o.recording  # always filled, even without record=True
+        assert rec.time_s.shape == (201,) and rec.marker_mm.shape == rec.object_mm.shape == (201, 3)
+        # The marker path is the forward kinematics of the measured joints, and the effect is
+        # what the scene makes of that path (see same_effect for why only up to contact).
+        np.testing.assert_allclose(rec.marker_mm, arm.forward_kinematics(rec.q_deg), atol=1e-9)
+        same_effect(replay(rec.time_s, rec.marker_mm, task).effect, o.effect)
+        # The played path stays close to the planned one (servo lag at ~100 deg/s).
+        _, q_plan = dmp.joint_trajectories(x, FAST)
+        assert np.abs(rec.q_deg - q_plan).mean() < 5.0
+    files = sorted(tmp_path.glob(f"{PREFIX}*.npz"))
+    assert len(files) == 3
+    with np.load(files[0]) as z:
+        record = json.loads(str(z["record"]))
+        assert record["status"] == "ok" and record["capture"] == "fk"
+        assert z["log_measured_deg"].shape[1] == 6 and z["planned_q_deg"].shape == (201, 6)
+        np.testing.assert_array_equal(z["effect"], outcomes[0].effect)
+
+
+def test_resumed_run_is_answered_from_the_journal_without_moving_the_arm(task, commands, emulator, tmp_path):
+    with env_for(task, emulator, tmp_path) as env:
+        first = env.execute(commands[0])
+    packets = emulator.bus.packets
+    with env_for(task, emulator, tmp_path) as env:
+        opened = emulator.bus.packets
+        again = env.execute(commands[0])
+        assert env.replayed_from_journal == 1
+        assert emulator.bus.packets == opened  # no trajectory played
+    assert opened > packets
+    np.testing.assert_array_equal(again.effect, first.effect)
+    np.testing.assert_array_equal(again.recording.marker_mm, first.recording.marker_mm)
+    # resume=False keeps the old journal in an archive folder and plays again.
+    with env_for(task, emulator, tmp_path, resume=False) as env:
+        env.execute(commands[0])
+        assert env.replayed_from_journal == 0
+    assert len(list(tmp_path.glob(f"hardware_archive_*/{PREFIX}*.npz"))) == 1
+    assert len(list(tmp_path.glob(f"{PREFIX}*.npz"))) == 1
+
+
+def test_a_fault_is_journalled_and_stops_the_arm(task, commands, emulator, tmp_path):
+    with env_for(task, emulator, tmp_path) as env:
+        env.execute(commands[2])
+        emulator.inject(Fault("overload", 2, after=60))
+        with pytest.raises(ServoError, match=r"servo 2 \(joint 2\) reported overload"):
+            env.execute(commands[3])
+        assert not any(torques(emulator))
+    records = []
+    for f in sorted(tmp_path.glob(f"{PREFIX}*.npz")):
+        with np.load(f) as z:
+            records.append(json.loads(str(z["record"])))
+    assert [r["status"] for r in records] == ["ok", "fault"]
+    assert "overload" in records[1]["error"]
+
+
+def test_journal_of_another_task_is_refused(task, emulator, tmp_path):
+    with env_for(task, emulator, tmp_path):
+        pass
+    with pytest.raises(Exception, match="journal field 'task'"):
+        env_for(resolve_task("ball45"), emulator, tmp_path)
+
+
+def test_motive_csv_capture_source(task, commands, emulator, tmp_path):
+    """A Motive take per interaction: a 'camera' thread samples the emulated arm's true tip at
+    ~120 Hz in a rotated mocap frame (metres, Y up) from before the move, with an occlusion, and
+    exports the take when it ends; the environment waits for the file, calibrates it, aligns it
+    on the FK path and replays it."""
+    m = np.eye(4)
+    m[:3, :3] = [[0, 0, 1], [1, 0, 0], [0, 1, 0]]  # mocap Y up -> base Z up
+    m[:3, 3] = [50.0, 0.0, -20.0]
+    raw = load_config().to_dict()
+    raw["capture"].update(source="motive-csv", calibration={"matrix": m.tolist()})
+    raw["capture"]["motive_csv"].update(directory=str(tmp_path / "motive"), wait_s=20.0)
+    config = validate(raw)
+    (tmp_path / "motive").mkdir()
+    jm = config.joint_map
+
+    def camera():
+        t, p, start = [], [], time.perf_counter()
+        while time.perf_counter() - start < 3.2:
+            now = time.perf_counter() - start
+            tip = arm.forward_kinematics(jm.to_deg(np.array([s.pos for s in emulator.bus.servos])))
+            p.append(np.full(3, np.nan) if 1.2 < now < 1.25 else (tip - m[:3, 3]) @ m[:3, :3])
+            t.append(now)
+            time.sleep(1 / 120.0)
+        write_motive_csv(tmp_path / "motive" / "interaction_00000.csv", np.array(t), np.array(p) / 1000.0,
+                         units="Meters")
+
+    with env_for(task, emulator, tmp_path / "journal", config=config) as env:
+        thread = threading.Thread(target=camera)
+        thread.start()
+        o = env.execute(commands[0])
+        thread.join()
+    with np.load(next((tmp_path / "journal").glob(f"{PREFIX}*.npz"))) as z:
+        assert 0.15 < float(z["capture_offset_s"]) < 1.0  # the take began before the move
+    gap = np.linalg.norm(o.recording.marker_mm - arm.forward_kinematics(o.recording.q_deg), axis=1)
+    assert np.median(gap) < 3.0  # camera and joint reads see the same arm at other instants
+    same_effect(replay(o.recording.time_s, o.recording.marker_mm, task).effect, o.effect)
+
+
+def test_natnet_capture_source_follows_the_emulated_arm(task, commands, emulator, tmp_path):
+    """A fake Motive that 'films' the emulated arm: the forward kinematics of the servos' true
+    positions, in metres, streamed at 120 Hz over NatNet on 127.0.0.1."""
+    jm = load_config().joint_map
+
+    def camera(_t):
+        ticks = [s.pos for s in emulator.bus.servos]  # read without the bus lock: a camera
+        return tuple(arm.forward_kinematics(jm.to_deg(np.array(ticks))) / 1000.0)
+
+    with FakeNatNetServer(camera) as server:
+        raw = load_config().to_dict()
+        raw["capture"]["source"] = "natnet"
+        raw["capture"]["natnet"].update(command_port=server.command_port, data_port=server.command_port + 1)
+        with env_for(task, emulator, tmp_path, config=validate(raw)) as env:
+            o = env.execute(commands[1])
+    fk = arm.forward_kinematics(o.recording.q_deg)  # measured joints, resampled to the same grid
+    err = np.linalg.norm(o.recording.marker_mm - fk, axis=1)
+    assert np.median(err) < 3.0  # both see the same arm; differences come from sampling instants
+    same_effect(replay(o.recording.time_s, o.recording.marker_mm, task).effect, o.effect)
+
+
+# -- reuse replay -------------------------------------------------------------------------
+
+def hardware_like_run(path, task, commands):
+    """A run file with marker path columns, as a hardware run writes it (here from sim)."""
+    sim = SimEnvironment(task, dmp_params=FAST)
+    steps = []
+    for t, x in enumerate(commands):
+        rec = sim.execute(x, record=True)
+        steps.append(Step(t=t, strategy="motor", command=x, effect=rec.effect, truncated=rec.truncated,
+                          marker={"time_s": rec.recording.time_s.tolist(), "x": rec.recording.marker_mm[:, 0].tolist(),
+                                  "y": rec.recording.marker_mm[:, 1].tolist(), "z": rec.recording.marker_mm[:, 2].tolist()}))
+    meta = make_metadata("run", "explore", task=task.to_dict(), params={"n": len(steps)}, seed=3, backend="hardware")
+    write_run(steps, path, meta, motor_dim=26, marker_paths=True)
+    return steps
+
+
+def test_replay_a_run_on_another_task(task, commands, tmp_path):
+    src, out = tmp_path / "ball.parquet", tmp_path / "ball_on_cube.parquet"
+    ball = resolve_task("ball45")
+    steps = hardware_like_run(src, ball, commands)
+    summary = replay_run(src, task, out)
+    run = read_run(out)
+    assert run.meta["kind"] == "replay" and run.meta["backend"] == "hardware"
+    assert run.meta["task"]["name"] == "cube45" and run.meta["params"]["source_task"] == "ball45"
+    assert str(src) in run.meta["inputs"]
+    replayed = read_steps(out)
+    assert summary["rows"] == len(steps) == len(replayed)
+    for s, r in zip(steps, replayed):
+        np.testing.assert_array_equal(r.command, s.command)
+        assert r.marker == s.marker and r.strategy == s.strategy
+        m = np.column_stack([s.marker[k] for k in "xyz"])
+        same_effect(r.effect, replay(np.array(s.marker["time_s"]), m, task).effect)
+    # Replaying on the same task reproduces the recorded effects.
+    same = tmp_path / "same.parquet"
+    replay_run(src, ball, same)
+    for a, b in zip(read_run(same).columns["effects"], read_run(src).columns["effects"]):
+        same_effect(a, b)
+    # The cube sits where the ball sat, so not every path touches both, but some must differ.
+    assert not np.array_equal(read_run(out).columns["effects"], read_run(src).columns["effects"])
+
+
+def test_replay_cli_and_its_errors(task, commands, tmp_path):
+    from reuse.cli import main
+
+    src, out = tmp_path / "run.parquet", tmp_path / "out.parquet"
+    hardware_like_run(src, task, commands[:2])
+    assert main(["replay", "--run", str(src), "--task", "ball45", "--out", str(out)]) == 0
+    assert read_run(out).meta["task"]["name"] == "ball45"
+    sim_run = tmp_path / "sim.parquet"
+    meta = make_metadata("run", "explore", task=task.to_dict(), params={}, seed=1, backend="sim")
+    write_run([Step(0, "motor", commands[0], np.zeros(3), False)], sim_run, meta, motor_dim=26)
+    proc = subprocess.run([sys.executable, "-m", "reuse", "replay", "--run", str(sim_run), "--task", "cube45",
+                           "--out", str(tmp_path / "x.parquet")], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [f"error: {sim_run}: column 'marker_x' is missing; only runs with "
+                                                f"marker path columns (hardware runs) can be replayed"]
+    with pytest.raises(RunFileError):
+        replay_run(tmp_path / "missing.parquet", task, out)
+
+
+def test_explore_cli_on_the_emulated_bus(tmp_path):
+    """`reuse emulate-bus` in one process, `reuse explore --backend hardware --port` in another:
+    one full 10 s interaction, a run file the workflow reads, with marker paths."""
+    bus = subprocess.Popen([sys.executable, "-m", "reuse", "emulate-bus", "--duration", "120"],
+                           stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        port = bus.stdout.readline().strip()
+        hw = tmp_path / "hardware.yaml"
+        hw.write_text(f"bus: {{packet_timeout_ms: {TIMEOUT_MS}}}\n")  # widened for the test only
+        out = tmp_path / "runs" / "explore.parquet"
+        start = time.monotonic()
+        proc = subprocess.run([sys.executable, "-m", "reuse", "explore", "--task", "cube45", "--seed", "4",
+                               "--n", "1", "--backend", "hardware", "--port", port, "--hardware-config", str(hw),
+                               "--out", str(out)], capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        assert time.monotonic() - start > 10.0  # the trajectory really played in real time
+    finally:
+        bus.terminate()
+        bus.wait(timeout=10)
+    run = read_run(out)
+    assert run.meta["backend"] == "hardware" and run.n == 1
+    step = read_steps(out)[0]
+    assert len(step.marker["time_s"]) == 1001 and step.marker["time_s"][-1] == pytest.approx(10.0)
+    assert run.meta["environment"]["hardware"]["port"] == port

@@ -98,7 +98,10 @@ def forward_kinematics(q_deg: np.ndarray) -> np.ndarray:
     The tip point is carried from the last frame back to the base, one row at a time, on
     per-coordinate arrays: the hot path of every episode.
     """
-    cos_t, sin_t = _joint_trig(q_deg)
+    return _tip_from_trig(*_joint_trig(q_deg))
+
+
+def _tip_from_trig(cos_t, sin_t):
     x = np.zeros(cos_t.shape[:-1])
     y = np.zeros_like(x)
     z = np.zeros_like(x)
@@ -232,15 +235,59 @@ class Truncation:
     hold_index: int | None  # last sample played; the arm holds this pose after it
 
 
+def _kernel_args():
+    from ._collision_kernel import first_collision
+
+    alpha = [row[3] for row in _ROWS]
+    args = (np.array([row[0] for row in _ROWS]), np.array([row[2] for row in _ROWS]),
+            _ROWS[0][1][0], _ROWS[0][1][1], np.array([a is not None for a in alpha]),
+            np.array([a[0] if a else 1.0 for a in alpha]), np.array([a[1] if a else 0.0 for a in alpha]),
+            _SEG_ROWS, _SEG_AXES, _SEG_OFFSETS, _SEG_HALF, NON_ADJACENT_PAIRS, _BOUND_RADIUS)
+    return first_collision, args
+
+
+_KERNEL = None
+
+
+def _first_collision_trig(cos_t, sin_t) -> int:
+    global _KERNEL
+    if _KERNEL is None:
+        _KERNEL = _kernel_args()
+    kernel, args = _KERNEL
+    return int(kernel(np.ascontiguousarray(cos_t), np.ascontiguousarray(sin_t), *args))
+
+
+def first_self_collision(q_deg: np.ndarray) -> int:
+    """Index of the first pose (rows of q_deg) in self-collision, or -1 (compiled kernel)."""
+    return _first_collision_trig(*_joint_trig(np.atleast_2d(q_deg)))
+
+
+def _truncation(first: int, every: int, rate_hz: float, margin_s: float) -> Truncation:
+    if first < 0:
+        return Truncation(False, None, None)
+    k = first * every
+    return Truncation(True, k, max(k - int(round(margin_s * rate_hz)), 0))
+
+
 def truncate_self_collisions(q_deg: np.ndarray, rate_hz: float = 100.0, every: int = 3,
                              margin_s: float = 0.1) -> tuple[np.ndarray, Truncation]:
     """Check every `every`-th sample; on a collision hold the pose margin_s before it."""
-    checked = np.arange(0, q_deg.shape[0], every)
-    hits = self_collisions(q_deg[checked])
-    if not hits.any():
-        return q_deg, Truncation(False, None, None)
-    k = int(checked[np.argmax(hits)])
-    hold = max(k - int(round(margin_s * rate_hz)), 0)
+    trunc = _truncation(first_self_collision(q_deg[::every]), every, rate_hz, margin_s)
+    if not trunc.truncated:
+        return q_deg, trunc
     out = q_deg.copy()
-    out[hold + 1:] = q_deg[hold]
-    return out, Truncation(True, k, hold)
+    out[trunc.hold_index + 1:] = q_deg[trunc.hold_index]
+    return out, trunc
+
+
+def tip_path(q_deg: np.ndarray, rate_hz: float = 100.0, every: int = 3,
+             margin_s: float = 0.1) -> tuple[np.ndarray, np.ndarray, Truncation]:
+    """Self-collision truncation then FK, sharing one cos/sin of the joint angles:
+    (q_deg as played, tip path mm, Truncation)."""
+    cos_t, sin_t = _joint_trig(q_deg)
+    trunc = _truncation(_first_collision_trig(cos_t[::every], sin_t[::every]), every, rate_hz, margin_s)
+    if trunc.truncated:
+        h = trunc.hold_index
+        q_deg, cos_t, sin_t = q_deg.copy(), cos_t.copy(), sin_t.copy()
+        q_deg[h + 1:], cos_t[h + 1:], sin_t[h + 1:] = q_deg[h], cos_t[h], sin_t[h]
+    return q_deg, _tip_from_trig(cos_t, sin_t), trunc

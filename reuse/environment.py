@@ -42,8 +42,8 @@ class Outcome:
 def marker_path(command, dmp_params: dmp.DmpParams = dmp.DEFAULT_DMP):
     """(time_s, q_deg after self-collision truncation, marker_mm, truncation) for a command."""
     time_s, q = dmp.joint_trajectories(command, dmp_params)
-    q, truncation = arm.truncate_self_collisions(q, rate_hz=dmp_params.rate_hz)
-    return time_s, q, arm.forward_kinematics(q), truncation
+    q, tip, truncation = arm.tip_path(q, rate_hz=dmp_params.rate_hz)
+    return time_s, q, tip, truncation
 
 
 class SimEnvironment:
@@ -52,9 +52,11 @@ class SimEnvironment:
     backend = "sim"
     records_marker_paths = False
 
-    def __init__(self, task: Task, prefilter: bool = True, dmp_params: dmp.DmpParams = dmp.DEFAULT_DMP):
+    def __init__(self, task: Task, prefilter: bool = True, early_stop: bool = True,
+                 dmp_params: dmp.DmpParams = dmp.DEFAULT_DMP):
         self.task = task
         self.prefilter = prefilter
+        self.early_stop = early_stop
         self.dmp_params = dmp_params
         self.motor_bounds = dmp.motor_bounds()
         self.sensory_bounds = np.array(task.sensory_bounds, dtype=float)
@@ -63,7 +65,8 @@ class SimEnvironment:
     def execute(self, command, record: bool = False) -> Outcome:
         x = dmp.check_command(command, self.motor_bounds)
         time_s, q, marker, truncation = marker_path(x, self.dmp_params)
-        result = self.scene.run(time_s, marker, prefilter=self.prefilter, record=record)
+        result = self.scene.run(time_s, marker, prefilter=self.prefilter, early_stop=self.early_stop,
+                                record=record)
         recording = None
         if record:
             recording = Recording(time_s, q, marker, result.object_mm, result.first_contact_time_s,
@@ -71,4 +74,5 @@ class SimEnvironment:
         return Outcome(result.effect, truncation.truncated, recording, truncation)
 
     def describe(self) -> dict:
-        return {"backend": self.backend, "task": self.task.to_dict(), "prefilter": self.prefilter}
+        return {"backend": self.backend, "task": self.task.to_dict(), "prefilter": self.prefilter,
+                "early_stop": self.early_stop}

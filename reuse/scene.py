@@ -1,10 +1,14 @@
 """The interaction scene (SPEC section 4): pybullet DIRECT, only the marker touches the object.
 
-SI units inside pybullet, mm at the interface. The object sleeps at rest (sleeping bodies are
-not integrated, so rest is an exact fixed point); the marker wakes it whenever it comes within
-`reach` of the object. Steps where the object sleeps and the marker is out of reach therefore
-change nothing, and skipping them (the prefilter, and the early stop once the object is at rest
-again) gives bit-identical effects to stepping every one of them.
+SI units inside pybullet, mm at the interface. The object sleeps at rest (a sleeping rigid body
+is not integrated): at the start, and again once it has been slower than REST_SPEED_MM_S for
+REST_TIME_S with the marker out of reach (the rest rule, part of the scene model in every mode).
+The marker wakes it when it comes within touching range. An object that is never touched has
+not moved, so its effect is exactly the null effect: the prefilter, which skips physics when the
+marker never comes within reach, is exact; so is the early stop, which skips the steps where the
+object sleeps and the marker is out of reach. Each episode rebuilds the world from scratch:
+restoreState leaves Bullet's contact caches behind, and effects then depended on the episode
+before.
 """
 
 from __future__ import annotations
@@ -23,6 +27,13 @@ OBJECT_GROUP, MARKER_GROUP, STATIC_GROUP = 0b001, 0b010, 0b100
 REACH_MARGIN_MM = 30.0
 WALL_THICKNESS_MM = 20.0
 WAKE_MARGIN_MM = 2.0
+# The object is put to sleep once slower than this for REST_TIME_S with the marker out of reach.
+REST_SPEED_MM_S = 1.0
+REST_SPIN_RAD_S = 0.05
+REST_TIME_S = 0.1
+SETTLE_TIME_S = 1.0
+PARKED_MM = (0.0, 0.0, -10000.0)  # far below the table, out of every body's reach
+PARKED = tuple(v * MM for v in PARKED_MM)
 NULL_EFFECT = np.zeros(3)
 
 
@@ -48,6 +59,12 @@ class Scene:
         self.task = task
         self.client = pb.connect(pb.DIRECT)
         self._build()
+        # Settle on the table once; every episode then starts from this pose, asleep.
+        for _ in range(int(round(SETTLE_TIME_S / task.physics.time_step_s))):
+            pb.stepSimulation(physicsClientId=self.client)
+        self.start_mm, self.start_quat = self._object_pose()
+        self.touch_mm = task.marker_diameter_mm / 2.0 + object_bounding_radius_mm(task)
+        self.reach_mm = self.touch_mm + REACH_MARGIN_MM
 
     def close(self):
         if self.client is not None and pb.isConnected(self.client):
@@ -62,12 +79,17 @@ class Scene:
 
     # -- construction -------------------------------------------------------------------
     def _body(self, shape, mass, pos_mm, group, mask):
+        # Maximal coordinates: a plain rigid body, whose forced sleep Bullet keeps until woken.
         body = pb.createMultiBody(mass, shape, basePosition=[v * MM for v in pos_mm],
-                                  physicsClientId=self.client)
+                                  useMaximalCoordinates=True, physicsClientId=self.client)
         pb.setCollisionFilterGroupMask(body, -1, group, mask, physicsClientId=self.client)
         return body
 
-    def _build(self):
+    def _build(self, start=None):
+        """Create the world; the object at `start` (position mm, quaternion) and asleep, or at
+        its nominal pose, awake, to settle. Episodes rebuild the world from scratch because
+        Bullet's restoreState leaves contact caches behind, and results depended on the
+        previous episode."""
         t, c = self.task, self.client
         ph = t.physics
         pb.setGravity(0, 0, -9.81, physicsClientId=c)
@@ -98,29 +120,21 @@ class Scene:
         x, y = t.position_mm
         self.object = self._body(shape, t.mass_kg, (x, y, t.table_z_mm + h), OBJECT_GROUP,
                                  MARKER_GROUP | STATIC_GROUP)
+        if start is not None:
+            pb.resetBasePositionAndOrientation(self.object, start[0] * MM, start[1], physicsClientId=c)
         pb.changeDynamics(self.object, -1, lateralFriction=ph.lateral_friction,
                           rollingFriction=ph.rolling_friction, spinningFriction=ph.spinning_friction,
-                          restitution=ph.restitution, sleepThreshold=ph.sleep_threshold, frictionAnchor=int(t.shape == "cube"),
+                          restitution=ph.restitution, sleepThreshold=ph.sleep_threshold, frictionAnchor=0,
                           activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING, physicsClientId=c)
         marker = pb.createCollisionShape(pb.GEOM_SPHERE, radius=t.marker_diameter_mm / 2.0 * MM,
                                          physicsClientId=c)
-        self.marker = self._body(marker, 0, (0, 0, -1000), MARKER_GROUP, OBJECT_GROUP)
-        # Settle until the object sleeps; that pose is the start state of every episode.
-        for _ in range(20000):
-            pb.stepSimulation(physicsClientId=c)
-            if self._asleep():
-                break
-        else:  # pragma: no cover - only with absurd physics parameters
-            raise RuntimeError(f"task '{t.name}': the object never comes to rest on the table")
-        self.start_mm, self.start_quat = self._object_pose()
-        self.touch_mm = t.marker_diameter_mm / 2.0 + object_bounding_radius_mm(t)
-        self.reach_mm = self.touch_mm + REACH_MARGIN_MM
-        self._state = pb.saveState(physicsClientId=c)
+        self.marker = self._body(marker, 0, PARKED_MM, MARKER_GROUP, OBJECT_GROUP)
+        if start is not None:
+            self._sleep()
 
     # -- queries ------------------------------------------------------------------------
-    def _asleep(self) -> bool:
-        lin, ang = pb.getBaseVelocity(self.object, physicsClientId=self.client)
-        return lin == (0.0, 0.0, 0.0) and ang == (0.0, 0.0, 0.0)
+    def _sleep(self):
+        pb.changeDynamics(self.object, -1, activationState=pb.ACTIVATION_STATE_SLEEP, physicsClientId=self.client)
 
     def _object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         pos, quat = pb.getBasePositionAndOrientation(self.object, physicsClientId=self.client)
@@ -138,10 +152,34 @@ class Scene:
         path = self.physics_path(np.asarray(time_s, float), np.asarray(marker_mm, float))
         return bool((np.sum((path - self.start_mm) ** 2, axis=1) < self.reach_mm ** 2).any())
 
+    def _surely_out_of_reach(self, marker_mm) -> bool:
+        """Cheap bound on the raw samples: every interpolated point lies within half a sample
+        step of a sample, so if all samples are that much beyond reach, none is near."""
+        dist2 = np.sum((marker_mm - self.start_mm) ** 2, axis=1)
+        half_step = 0.5 * np.sqrt(np.max(np.sum(np.diff(marker_mm, axis=0) ** 2, axis=1), initial=0.0))
+        return bool(np.sqrt(dist2.min()) - half_step >= self.reach_mm)
+
+    def _null_result(self, n_samples: int, record: bool) -> SceneResult:
+        if not record:
+            return SceneResult(NULL_EFFECT.copy(), False, None, 0)
+        return SceneResult(NULL_EFFECT.copy(), False, None, 0, np.repeat(self.start_mm[None], n_samples, axis=0),
+                           np.repeat(self.start_quat[None], n_samples, axis=0))
+
     # -- the episode --------------------------------------------------------------------
-    def run(self, time_s, marker_mm, prefilter: bool = True, record: bool = False) -> SceneResult:
+    def run(self, time_s, marker_mm, prefilter: bool = True, early_stop: bool = True,
+            record: bool = False) -> SceneResult:
+        """Replay a marker path (mm, base frame, at times time_s) from the start state.
+
+        prefilter: no physics at all when the marker never comes within reach (an object that
+        is never touched has not moved). early_stop: skip the steps where the object sleeps and
+        the marker is out of reach (before the first approach, and once the object rests again):
+        a sleeping body is not integrated, so they change nothing. Both are exact (tested); both
+        off is full physics, every step.
+        """
         time_s = np.asarray(time_s, dtype=float)
         marker_mm = np.asarray(marker_mm, dtype=float)
+        if prefilter and self._surely_out_of_reach(marker_mm):
+            return self._null_result(len(time_s), record)
         path = self.physics_path(time_s, marker_mm)
         n_steps = path.shape[0] - 1
         obj = self.start_mm.copy()
@@ -152,47 +190,84 @@ class Scene:
         # otherwise pick up solver drift.
         wake2 = (self.touch_mm + step_mm.max(initial=0.0) + WAKE_MARGIN_MM) ** 2
         if prefilter and not near.any():
-            if not record:
-                return SceneResult(NULL_EFFECT.copy(), False, None, 0)
-            return SceneResult(NULL_EFFECT.copy(), False, None, 0, np.repeat(obj[None], len(time_s), axis=0),
-                               np.repeat(self.start_quat[None], len(time_s), axis=0))
+            return self._null_result(len(time_s), record)
 
         c, marker, body = self.client, self.marker, self.object
         dt = self.task.physics.time_step_s
-        pb.restoreState(self._state, physicsClientId=c)
-        velocity = np.diff(path, axis=0) * (MM / dt)
-        path_m = path * MM
+        pb.resetSimulation(physicsClientId=c)
+        self._build((self.start_mm, self.start_quat))
+        marker, body = self.marker, self.object
+        # Plain Python floats in the loop: numpy scalar arithmetic costs more than the physics.
+        targets = (path[1:] * MM).tolist()
+        velocity = (np.diff(path, axis=0) * (MM / dt)).tolist()
+        ahead = path[1:].tolist()
+        reset_pose, reset_vel, step = pb.resetBasePositionAndOrientation, pb.resetBaseVelocity, pb.stepSimulation
+        get_vel, get_pose, contacts = pb.getBaseVelocity, pb.getBasePositionAndOrientation, pb.getContactPoints
+        wake_up = pb.ACTIVATION_STATE_WAKE_UP
+        rest_v2 = (REST_SPEED_MM_S * MM) ** 2
+        rest_w2 = REST_SPIN_RAD_S ** 2
+        rest_steps = max(1, int(round(REST_TIME_S / dt)))
+        identity = (0.0, 0.0, 0.0, 1.0)
         trace = np.empty((n_steps + 1, 3)) if record else None
         quats = np.empty((n_steps + 1, 4)) if record else None
         quat = self.start_quat
         if record:
             trace[0], quats[0] = obj, quat
-        asleep, touched, first_contact, stepped, last = True, False, None, 0, 0
-        for i in range(n_steps):
-            if asleep and not near[i] and prefilter:
-                continue  # exact: nothing can change this step
+        ox, oy, oz = obj.tolist()
+        # resting: the object sleeps (start state, or at rest by the rest rule). A sleeping body is
+        # not integrated, so its steps with the marker out of reach change nothing: skippable.
+        resting = True
+        touched, first_contact, stepped, last = False, None, 0, 0
+        # parked_seen: the marker is parked and a step has run since, so Bullet has dropped its
+        # pair with the object; only then is skipping identical to stepping.
+        parked, parked_seen, still = True, True, 0
+        i = 0
+        while i < n_steps:
+            if resting and early_stop and parked_seen and not near[i]:
+                later = np.flatnonzero(near[i:])
+                if later.size == 0:
+                    break
+                i += int(later[0])
             if record and i > last:
                 trace[last + 1:i + 1], quats[last + 1:i + 1] = obj, quat
-            pb.resetBasePositionAndOrientation(marker, path_m[i + 1], (0, 0, 0, 1), physicsClientId=c)
-            pb.resetBaseVelocity(marker, velocity[i], (0, 0, 0), physicsClientId=c)
-            close = near[i] if asleep else np.sum((path[i + 1] - obj) ** 2) < reach2
-            if close and np.sum((path[i + 1] - obj) ** 2) < wake2:
-                pb.changeDynamics(body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP, physicsClientId=c)
-            pb.stepSimulation(physicsClientId=c)
+            px, py, pz = ahead[i]
+            d2 = (px - ox) ** 2 + (py - oy) ** 2 + (pz - oz) ** 2
+            close = d2 < reach2
+            if close:
+                reset_pose(marker, targets[i], identity, physicsClientId=c)
+                reset_vel(marker, velocity[i], (0.0, 0.0, 0.0), physicsClientId=c)
+                parked = False
+            elif not parked:  # out of reach: it cannot touch, so keep it out of the way
+                reset_pose(marker, PARKED, identity, physicsClientId=c)
+                reset_vel(marker, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), physicsClientId=c)
+                parked = True
+            if resting and d2 < wake2:
+                pb.changeDynamics(body, -1, activationState=wake_up, physicsClientId=c)
+                resting, still = False, 0
+            step(physicsClientId=c)
             stepped += 1
+            parked_seen = parked
             if close and not touched:
-                for point in pb.getContactPoints(marker, body, physicsClientId=c):
+                for point in contacts(marker, body, physicsClientId=c):
                     if point[8] <= 0.0:  # contact distance: touching or penetrating
                         touched, first_contact = True, (i + 1) * dt + time_s[0]
                         break
-            was_asleep, asleep = asleep, self._asleep()
-            if not (was_asleep and asleep):
-                obj, quat = self._object_pose()
-                if asleep:  # at rest again: where can the rest of the path reach it?
+            if not resting:
+                v, w = get_vel(body, physicsClientId=c)
+                pos, quat = get_pose(body, physicsClientId=c)
+                ox, oy, oz = pos[0] / MM, pos[1] / MM, pos[2] / MM
+                obj = np.array([ox, oy, oz])
+                slow = (v[0] ** 2 + v[1] ** 2 + v[2] ** 2 < rest_v2
+                        and w[0] ** 2 + w[1] ** 2 + w[2] ** 2 < rest_w2)
+                still = still + 1 if slow and not close else 0
+                if still >= rest_steps:  # the rest rule: slow, marker away -> the object sleeps
+                    self._sleep()
+                    resting = True
                     near = np.sum((path[1:] - obj) ** 2, axis=1) < reach2
             if record:
                 trace[i + 1], quats[i + 1] = obj, quat
             last = i + 1
+            i += 1
         if record and last < n_steps:
             trace[last + 1:], quats[last + 1:] = obj, quat
         if not touched:  # an untouched object has not moved: no solver drift counts as an effect
@@ -217,6 +292,7 @@ def scene_for(task: Task) -> Scene:
     return _SCENES[key]
 
 
-def replay(time_s, marker_mm, task: Task, prefilter: bool = True, record: bool = False) -> SceneResult:
+def replay(time_s, marker_mm, task: Task, prefilter: bool = True, early_stop: bool = True,
+           record: bool = False) -> SceneResult:
     """Run a marker path (simulated or captured on hardware) through the task's scene."""
-    return scene_for(task).run(time_s, marker_mm, prefilter=prefilter, record=record)
+    return scene_for(task).run(time_s, marker_mm, prefilter=prefilter, early_stop=early_stop, record=record)

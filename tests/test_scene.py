@@ -16,11 +16,11 @@ from tests.conftest import random_commands
 
 @pytest.mark.slow
 def test_prefilter_equals_full_physics(tasks):
-    """>= 2000 random commands plus >= 200 that touch: prefiltered effects equal full physics
-    bit for bit (full physics steps every one of the 2400 physics steps)."""
+    """>= 2000 random commands plus >= 200 that touch: effects with the prefilter and early stop
+    equal full physics (every one of the 2400 physics steps) bit for bit."""
     rng = np.random.default_rng(7)
-    fast = SimEnvironment(tasks["cube"], prefilter=True)
-    full = SimEnvironment(tasks["cube"], prefilter=False)
+    fast = SimEnvironment(tasks["cube"], prefilter=True, early_stop=True)
+    full = SimEnvironment(tasks["cube"], prefilter=False, early_stop=False)
     checked, touching = 0, 0
     while checked < 2000 or touching < 200:
         x = random_commands(rng, 1)[0]
@@ -51,6 +51,13 @@ def test_object_stays_in_the_arena(tasks, rng):
         cx, cy = tasks["ball"].arena_centre_mm
         px, py = tasks["ball"].position_mm
         assert abs(px + dx - cx) <= 150 and abs(py + dy - cy) <= 150
+
+
+def test_early_stop_alone_is_exact(tasks, rng):
+    fast = SimEnvironment(tasks["ball"], prefilter=False, early_stop=True)
+    full = SimEnvironment(tasks["ball"], prefilter=False, early_stop=False)
+    for x in _touching(fast, rng, 10):
+        assert np.array_equal(fast.execute(x).effect, full.execute(x).effect)
 
 
 def _touching(env, rng, n=5):

@@ -17,7 +17,7 @@ def register(sub):
     p.add_argument("--record", metavar="OUT.parquet",
                    help="write the per-sample trajectory (time_s, q1..q6, marker_x/y/z, object_x/y/z)")
     p.add_argument("--no-prefilter", action="store_true",
-                   help="always run full physics, even when the marker cannot reach the object")
+                   help="full physics: no prefilter and no early stop (same effect, slower)")
     p.set_defaults(func=run_episode)
 
     r = sub.add_parser("render", help="render an episode as a 6-frame storyboard PNG and a GIF",
@@ -61,7 +61,7 @@ def _environment(args, prefilter=True):
         command = check_command(raw)
     except CommandError as exc:
         raise CommandError(f"{args.command}: {exc}") from None
-    return SimEnvironment(task, prefilter=prefilter), command
+    return SimEnvironment(task, prefilter=prefilter, early_stop=prefilter), command
 
 
 def run_episode(args) -> int:

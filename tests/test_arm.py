@@ -76,3 +76,22 @@ def test_folding_command_is_truncated_and_held():
 def test_most_random_commands_are_not_truncated(rng):
     rate = np.mean([marker_path(x)[3].truncated for x in random_commands(rng, 300)])
     assert rate < 0.1
+
+
+def test_compiled_first_collision_matches_numpy(rng):
+    q = random_poses(rng, 3000)
+    numpy_hits = arm.self_collisions(q)
+    assert numpy_hits.any() and not numpy_hits.all()
+    compiled = np.array([arm.first_self_collision(p) == 0 for p in q])
+    assert np.array_equal(compiled, numpy_hits)
+    first = int(np.argmax(numpy_hits))
+    assert arm.first_self_collision(q) == first
+
+
+def test_tip_path_equals_truncation_then_fk(rng):
+    for x in [folding_command(), *random_commands(rng, 20)]:
+        _, q = dmp.joint_trajectories(x)
+        q_played, tip, trunc = arm.tip_path(q)
+        q_ref, trunc_ref = arm.truncate_self_collisions(q)
+        assert trunc == trunc_ref and np.array_equal(q_played, q_ref)
+        assert np.allclose(tip, arm.forward_kinematics(q_ref), atol=1e-9)

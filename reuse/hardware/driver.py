@@ -13,7 +13,9 @@ bound or Ctrl-C switches the torque off on every servo before the error propagat
 
 from __future__ import annotations
 
+import logging
 import math
+import os
 import select
 import time
 from dataclasses import dataclass, field
@@ -28,6 +30,17 @@ from ..errors import ReuseError
 
 BROADCAST_ID = 0xFE
 PROTOCOL = 1.0
+log = logging.getLogger(__name__)
+
+
+def usb_latency_timer_ms(port_name: str) -> int | None:
+    """The FTDI latency timer of a /dev/ttyUSB* adapter (USB2Dynamixel, U2D2), if it has one."""
+    name = os.path.basename(os.path.realpath(port_name))
+    try:
+        with open(f"/sys/bus/usb-serial/devices/{name}/latency_timer") as fh:
+            return int(fh.read().strip())
+    except (OSError, ValueError):
+        return None
 
 
 class HardwareError(ReuseError):
@@ -156,6 +169,11 @@ class ArmDriver:
             self.port.closePort()
             raise HardwareError(f"{self.port_name}: baud rate {self.config.baud_rate} not supported")
         self.is_open = True
+        latency = usb_latency_timer_ms(self.port_name)
+        if latency is not None and latency > 2:
+            log.warning("%s: USB latency timer is %d ms; every status packet then waits up to that long "
+                        "and 100 Hz with six reads cannot hold. Set it to 1 ms (docs/hardware.md, wiring).",
+                        self.port_name, latency)
         try:
             self._check_models()
             self.configure()

@@ -42,9 +42,10 @@ def configfiles(workdir: Path, extra=()) -> list[str]:
     return files + [str(e) for e in extra]
 
 
-def snakemake(workdir: Path, *args, extra_configs=(), check=True, timeout=900, env=None, profile=True):
+def snakemake(workdir: Path, *args, extra_configs=(), check=True, timeout=900, env=None, profile=True,
+              snakefile=SNAKEFILE):
     """Run Snakemake on the repo's Snakefile in `workdir` with tiny.yaml + overrides."""
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(workdir), *args]
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(snakefile), "-d", str(workdir), *args]
     if profile:
         cmd += ["--workflow-profile", str(REPO / "workflow/profiles/default")]
     cmd += ["--configfile", *configfiles(workdir, extra_configs)]
@@ -59,9 +60,9 @@ def snakemake(workdir: Path, *args, extra_configs=(), check=True, timeout=900, e
 _JOB = re.compile(r"^(?:local)?rule (\w+):\n(?:    .*\n)*?    output: ([^\n]+)", re.M)
 
 
-def dry_run_jobs(workdir: Path, *args, extra_configs=()) -> set[str]:
+def dry_run_jobs(workdir: Path, *args, extra_configs=(), snakefile=SNAKEFILE) -> set[str]:
     """The exact jobs a run would execute, as 'rule:first output' (rule `all` left out)."""
-    proc = snakemake(workdir, "-n", *args, extra_configs=extra_configs)
+    proc = snakemake(workdir, "-n", *args, extra_configs=extra_configs, snakefile=snakefile)
     text = proc.stdout + proc.stderr
     if "Nothing to be done" in text:
         return set()

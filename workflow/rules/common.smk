@@ -229,9 +229,11 @@ STAGE_MODULES = {
         "closure": ["reuse.environment", "reuse.trajectory", "reuse.dmp"],
         "files": ["reuse.cli.episode", "reuse.cli", "reuse.__main__"],
     },
+    # the plot adapters too: Snakemake's code trigger sees a script's path, not its text
     "plots": {
         "closure": ["reuse.plots", "reuse.provenance", "reuse.trajectory"],
         "files": [],
+        "paths": ["workflow/scripts/*.py"],
     },
 }
 
@@ -299,7 +301,12 @@ def module_closure(names, files=()):
 def code_version(stage):
     h = hashlib.sha256()
     spec = STAGE_MODULES[stage]
-    for rel in module_closure(spec["closure"], spec["files"]):
+    extra = [
+        str(p.relative_to(REPO))
+        for g in spec.get("paths", ())
+        for p in sorted(REPO.glob(g))
+    ]
+    for rel in module_closure(spec["closure"], spec["files"]) + extra:
         h.update(rel.encode() + b"\0" + (REPO / rel).read_bytes() + b"\0")
     return h.hexdigest()[:16]
 
@@ -439,7 +446,7 @@ def style_params():
     return {k: PLOTS[k] for k in ("style", "context", "palette", "font_scale", "dpi")}
 
 
-def figure_config_hash(pairs, extra=None):
+def figure_config_hash(pairs, extra=None, styled=True):
     """Hash of every config value a figure over these pairs depends on (not of the whole file)."""
     tasks = sorted({PAIR[p][end] for p in pairs for end in ("source", "target")})
     value = {
@@ -449,18 +456,28 @@ def figure_config_hash(pairs, extra=None):
         "tasks": {t: TASK_JSON[t] for t in tasks},
         "backends": {t: TASKS[t]["backend"] for t in tasks},
         "pairs": sorted(pairs),
-        "style": style_params(),
+        "style": style_params() if styled else None,
         "extra": extra,
     }
     return canonical_hash(value)
 
 
-def figure_code_version():
-    return canonical_hash(CODE)
+# The stages behind each figure: its code version combines theirs, so an evaluation change does
+# not touch Fig. 7 (drawn from runs) and an episode change touches only Fig. 4.
+_RUN_STAGES = ["explore", "transfer", "reuse", "plots"]
+FIGURE_STAGES = {
+    "fig4": _RUN_STAGES + ["episode"],
+    "fig7": _RUN_STAGES,
+    "curves": _RUN_STAGES + ["evaluate"],
+}
 
 
-def stage_code_json():
-    return json.dumps(CODE, sort_keys=True)
+def figure_code_version(kind="curves"):
+    return canonical_hash({s: CODE[s] for s in FIGURE_STAGES[kind]})
+
+
+def stage_code_json(kind="curves"):
+    return json.dumps({s: CODE[s] for s in FIGURE_STAGES[kind]}, sort_keys=True)
 
 
 def style_json():
@@ -528,15 +545,18 @@ def same_place(pair):
     return [float(v) for v in a] == [float(v) for v in b]
 
 
-def figure_params(pairs, fig, **extra):
-    """The plain-typed params every figure rule shares."""
+FIGURE_STAGES_OF = {"fig4": "fig4", "fig7": "fig7"}
+
+
+def figure_params(pairs, fig, styled=True, **extra):
+    """The plain-typed params every figure rule shares (no style for tables)."""
     return dict(
         fig=fig,
-        config_hash=figure_config_hash(pairs, {"fig": fig, **extra}),
+        config_hash=figure_config_hash(pairs, {"fig": fig, **extra}, styled),
         code=CODE["plots"],
-        code_all=figure_code_version(),
-        stage_code=stage_code_json(),
-        **style_params(),
+        code_all=figure_code_version(FIGURE_STAGES_OF.get(fig, "curves")),
+        stage_code=stage_code_json(FIGURE_STAGES_OF.get(fig, "curves")),
+        **(style_params() if styled else {}),
     )
 
 

@@ -179,7 +179,7 @@ rule claims:
     conda:
         "../envs/reuse.yaml"
     params:
-        **figure_params(PAIRS, fig="claims"),
+        **figure_params(PAIRS, fig="claims", styled=False),
         pairs=[pair_arrow(p) for p in PAIRS],
         reuse_labels=curve_labels(PAIRS)["reuse"],
         explore_labels=curve_labels(PAIRS)["explore"],

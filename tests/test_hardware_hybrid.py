@@ -16,7 +16,6 @@ import pytest
 from reuse import arm, dmp
 from reuse.environment import SimEnvironment
 from reuse.errors import RunFileError
-from reuse.hardware import capture as cap
 from reuse.hardware.config import load_config, validate
 from reuse.hardware.driver import ServoError
 from reuse.hardware.emulator import BusEmulator, Fault
@@ -68,12 +67,8 @@ def torques(emu):
 
 
 def same_effect(a, b):
-    """Same saliency; same displacement when there is no contact. (reuse.scene's cached scene
-    is not yet history independent: replaying one path twice can push the object differently
-    once it is touched, so displacements after contact are not compared bit for bit here.)"""
-    assert a[2] == b[2]
-    if not a[2]:
-        np.testing.assert_array_equal(a, b)
+    """Bit-identical effects: the scene is deterministic and history independent."""
+    np.testing.assert_array_equal(a, b)
 
 
 def test_hybrid_interaction_end_to_end(task, commands, emulator, tmp_path):
@@ -87,7 +82,7 @@ def test_hybrid_interaction_end_to_end(task, commands, emulator, tmp_path):
         rec = o.recording  # always filled, even without record=True
         assert rec.time_s.shape == (201,) and rec.marker_mm.shape == rec.object_mm.shape == (201, 3)
         # The marker path is the forward kinematics of the measured joints, and the effect is
-        # what the scene makes of that path (see same_effect for why only up to contact).
+        # exactly what the scene makes of that path (hybrid replay is deterministic).
         np.testing.assert_allclose(rec.marker_mm, arm.forward_kinematics(rec.q_deg), atol=1e-9)
         same_effect(replay(rec.time_s, rec.marker_mm, task).effect, o.effect)
         # The played path stays close to the planned one (servo lag at ~100 deg/s).
@@ -135,6 +130,18 @@ def test_a_fault_is_journalled_and_stops_the_arm(task, commands, emulator, tmp_p
             records.append(json.loads(str(z["record"])))
     assert [r["status"] for r in records] == ["ok", "fault"]
     assert "overload" in records[1]["error"]
+
+
+def test_make_hybrid_environment_reads_the_config_file(task, emulator, tmp_path):
+    hw = tmp_path / "hw.yaml"
+    hw.write_text(f"bus: {{port: /dev/null-port, packet_timeout_ms: {TIMEOUT_MS}}}\n"
+                  f"journal: {{directory: {tmp_path / 'journals'}}}\n")
+    with make_hybrid_environment(task, hw, port=emulator.port) as env:  # --port wins over bus.port
+        assert env.describe()["hardware"]["port"] == emulator.port
+        assert env.journal.dir == tmp_path / "journals" / "cube45"
+        assert (env.journal.dir / "hardware_session.json").exists()
+        assert all(s["torque_limit"] in (512, 716) for s in emulator.snapshot())  # configured
+    assert not any(torques(emulator))
 
 
 def test_journal_of_another_task_is_refused(task, emulator, tmp_path):

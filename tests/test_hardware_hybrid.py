@@ -109,12 +109,12 @@ def test_resumed_run_is_answered_from_the_journal_without_moving_the_arm(task, c
     assert opened > packets
     np.testing.assert_array_equal(again.effect, first.effect)
     np.testing.assert_array_equal(again.recording.marker_mm, first.recording.marker_mm)
-    # resume=False keeps the old journal in an archive folder and plays again.
+    # resume=False moves this task's entries to an archive folder and plays again.
     with env_for(task, emulator, tmp_path, resume=False) as env:
         env.execute(commands[0])
         assert env.replayed_from_journal == 0
-    assert len(list(tmp_path.glob(f"hardware_archive_*/{PREFIX}*.npz"))) == 1
-    assert len(list(tmp_path.glob(f"{PREFIX}*.npz"))) == 1
+    assert [f.name for f in tmp_path.glob(f"hardware_archive_*/{PREFIX}*.npz")] == [f"{PREFIX}000000.npz"]
+    assert [f.name for f in tmp_path.glob(f"{PREFIX}*.npz")] == [f"{PREFIX}000001.npz"]
 
 
 def test_a_fault_is_journalled_and_stops_the_arm(task, commands, emulator, tmp_path):
@@ -139,16 +139,27 @@ def test_make_hybrid_environment_reads_the_config_file(task, emulator, tmp_path)
     with make_hybrid_environment(task, hw, port=emulator.port) as env:  # --port wins over bus.port
         assert env.describe()["hardware"]["port"] == emulator.port
         assert env.journal.dir == tmp_path / "journals" / "cube45"
-        assert (env.journal.dir / "hardware_session.json").exists()
         assert all(s["torque_limit"] in (512, 716) for s in emulator.snapshot())  # configured
     assert not any(torques(emulator))
 
 
-def test_journal_of_another_task_is_refused(task, emulator, tmp_path):
-    with env_for(task, emulator, tmp_path):
-        pass
-    with pytest.raises(Exception, match="journal field 'task'"):
-        env_for(resolve_task("ball45"), emulator, tmp_path)
+def test_a_journal_folder_is_shared_by_tasks_without_mixing_them(task, commands, emulator, tmp_path):
+    """The explore CLI journals beside its run file, so one folder may hold several tasks' runs:
+    an interaction is only answered from the journal for the same command *and* task."""
+    with env_for(task, emulator, tmp_path) as env:
+        env.execute(commands[2])
+    with env_for(resolve_task("ball45"), emulator, tmp_path) as env:
+        env.execute(commands[2])
+        assert env.replayed_from_journal == 0  # played again: another task's effect is not this one's
+    with env_for(task, emulator, tmp_path) as env:
+        env.execute(commands[2])
+        assert env.replayed_from_journal == 1
+    records = []
+    for f in sorted(tmp_path.glob(f"{PREFIX}*.npz")):
+        with np.load(f) as z:
+            records.append(json.loads(str(z["record"])))
+    assert [r["task"]["name"] for r in records] == ["cube45", "ball45"]
+    assert [r["index"] for r in records] == [0, 1]
 
 
 def test_motive_csv_capture_source(task, commands, emulator, tmp_path):

@@ -123,8 +123,7 @@ class HybridEnvironment:
         self.rate_hz = float(self.config.capture["scene_rate_hz"])
         if journal_dir is None:
             journal_dir = Path(self.config.journal_dir) / task.name
-        self.journal = InteractionJournal(journal_dir, {"task": task.to_dict(), "backend": self.backend,
-                                                        "hardware": self.config.to_dict()}, resume=resume)
+        self.journal = InteractionJournal(journal_dir, task.to_dict(), resume=resume)
         self.replayed_from_journal = 0
         self.driver = ArmDriver(self.config, packet_timeout_ms=packet_timeout_ms)
         self.source = None
@@ -159,7 +158,7 @@ class HybridEnvironment:
         except BaseException as exc:
             status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "fault"
             arrays = dict(planned, **(_log_arrays(log) if log is not None else {}))
-            self.journal.write(x, status, arrays, error=str(exc) or type(exc).__name__, task=self.task.name,
+            self.journal.write(x, status, arrays, error=str(exc) or type(exc).__name__,
                                capture=self.source.name, stats=dict(self.driver.stats), **trunc)
             raise
         result = replay(path.time_s, path.marker_mm, self.task, prefilter=self.prefilter, record=True)
@@ -167,7 +166,7 @@ class HybridEnvironment:
         recording = Recording(path.time_s, q_grid, path.marker_mm, result.object_mm, result.first_contact_time_s)
         arrays = dict(planned, **_log_arrays(log), **raw, marker_time_s=path.time_s, marker_mm=path.marker_mm,
                       q_deg=q_grid, object_mm=result.object_mm, effect=result.effect)
-        self.journal.write(x, "ok", arrays, task=self.task.name, capture=self.source.name,
+        self.journal.write(x, "ok", arrays, capture=self.source.name, config_sha256=self.config.digest(),
                            first_contact_time_s=result.first_contact_time_s, summary=log.summary(), **trunc)
         return Outcome(np.asarray(result.effect, float), bool(truncation.truncated), recording, truncation)
 

@@ -1,14 +1,15 @@
 """Per-interaction journal of the hybrid environment: one atomic .npz file per interaction.
 
 Each file holds the command, the planned trajectory, the driver's joint log, the raw capture,
-the marker path replayed in the scene, the effect and a JSON record (status, error, stats).
-It is written (temp file, fsync, rename) before `execute` returns, so a crash, a servo fault
-or Ctrl-C loses no finished interaction. Reopening the journal indexes finished interactions
-by the SHA-256 of their command: when a resumed run asks for a command that was already
-played, the environment returns the journalled outcome instead of moving the arm again.
-`hardware_session.json` pins the task and backend the journal belongs to. Opening with
-resume=False archives an existing journal into a `hardware_archive_<UTC time>/` subfolder
-(nothing is deleted) and starts a new one.
+the marker path replayed in the scene, the effect and a JSON record (status, error, task,
+stats). It is written (temp file, fsync, rename) before `execute` returns, so a crash, a servo
+fault or Ctrl-C loses no finished interaction. Reopening the journal indexes finished
+interactions by the SHA-256 of (command, task): when a resumed run asks for a command that was
+already played for that task, the environment returns the journalled outcome instead of moving
+the arm again. Files are named hardware_interaction_NNNNNN.npz and numbered across the folder,
+so a folder can be shared by runs of several tasks and by the run files themselves. Opening
+with resume=False moves this task's entries into a `hardware_archive_<UTC time>/` subfolder
+(nothing is deleted) and starts afresh.
 """
 
 from __future__ import annotations
@@ -22,14 +23,18 @@ from pathlib import Path
 import numpy as np
 
 from ..atomic import atomic_path
-from ..errors import ConfigError
 
-SESSION = "hardware_session.json"  # names that cannot clash with a run's own files in a shared folder
-PREFIX = "hardware_interaction_"
+PREFIX = "hardware_interaction_"  # cannot clash with a run's own files in a shared folder
 
 
-def command_key(command) -> str:
-    return hashlib.sha256(np.ascontiguousarray(command, dtype=np.float64).tobytes()).hexdigest()
+def task_key(task: dict) -> str:
+    return hashlib.sha256(json.dumps(task, sort_keys=True).encode()).hexdigest()
+
+
+def command_key(command, task: dict) -> str:
+    h = hashlib.sha256(np.ascontiguousarray(command, dtype=np.float64).tobytes())
+    h.update(task_key(task).encode())
+    return h.hexdigest()
 
 
 def _fsync_dir(path: Path) -> None:
@@ -43,39 +48,34 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
+def _record(path: Path) -> dict:
+    with np.load(path) as z:
+        return json.loads(str(z["record"]))
+
+
 class InteractionJournal:
-    def __init__(self, directory, session: dict, resume: bool = True):
+    def __init__(self, directory, task: dict, resume: bool = True):
         self.dir = Path(directory)
         self.dir.mkdir(parents=True, exist_ok=True)
-        path = self.dir / SESSION
-        if not resume and path.exists():
-            self._archive()
-        if path.exists():
-            stored = json.loads(path.read_text())
-            for key in ("task", "backend"):
-                if stored.get(key) != session.get(key):
-                    raise ConfigError(f"{path}: journal field '{key}' is {stored.get(key)!r}, this run has "
-                                      f"{session.get(key)!r}; use another journal directory")
-        else:
-            with atomic_path(path, suffix=".json") as tmp:
-                tmp.write_text(json.dumps(session, indent=1, sort_keys=True))
-            _fsync_dir(self.dir)
+        self.task = task
+        self.task_key = task_key(task)
+        files = sorted(self.dir.glob(f"{PREFIX}*.npz"))
+        records = {f: _record(f) for f in files}
+        if not resume:
+            mine = [f for f, r in records.items() if r.get("task_sha256") == self.task_key]
+            if mine:
+                stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%S%fZ")
+                archive = self.dir / f"hardware_archive_{stamp}"
+                archive.mkdir()
+                for f in mine:
+                    os.replace(f, archive / f.name)
+                    del records[f]
+                _fsync_dir(self.dir)
+        self.count = max((int(f.stem[len(PREFIX):]) + 1 for f in files), default=0)
         self._done: dict[str, Path] = {}
-        self.count = 0
-        for f in sorted(self.dir.glob(f"{PREFIX}*.npz")):
-            self.count = max(self.count, int(f.stem[len(PREFIX):]) + 1)
-            with np.load(f) as z:
-                record = json.loads(str(z["record"]))
-            if record["status"] == "ok":
-                self._done.setdefault(record["command_sha256"], f)
-
-    def _archive(self) -> None:
-        stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%S%fZ")
-        archive = self.dir / f"hardware_archive_{stamp}"
-        archive.mkdir()
-        for f in [self.dir / SESSION, *self.dir.glob(f"{PREFIX}*.npz")]:
-            os.replace(f, archive / f.name)
-        _fsync_dir(self.dir)
+        for f, r in records.items():
+            if r["status"] == "ok" and r.get("task_sha256") == self.task_key:
+                self._done.setdefault(r["key_sha256"], f)
 
     def __len__(self) -> int:
         return self.count
@@ -86,7 +86,7 @@ class InteractionJournal:
 
     def lookup(self, command) -> dict | None:
         """The stored arrays and record of a finished interaction with this exact command."""
-        f = self._done.get(command_key(command))
+        f = self._done.get(command_key(command, self.task))
         if f is None:
             return None
         with np.load(f) as z:
@@ -96,7 +96,8 @@ class InteractionJournal:
 
     def write(self, command, status: str, arrays: dict, **record) -> Path:
         index = self.count
-        rec = {"index": index, "status": status, "command_sha256": command_key(command),
+        rec = {"index": index, "status": status, "key_sha256": command_key(command, self.task),
+               "task_sha256": self.task_key, "task": self.task,
                "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ"),
                **record}
         target = self.dir / f"{PREFIX}{index:06d}.npz"
@@ -109,7 +110,7 @@ class InteractionJournal:
         _fsync_dir(self.dir)
         self.count += 1
         if status == "ok":
-            self._done.setdefault(rec["command_sha256"], target)
+            self._done.setdefault(rec["key_sha256"], target)
         return target
 
 

@@ -158,7 +158,7 @@ def check_semantics(cfg):
                     f"sweep.pairs.{i}.{end}",
                     f"unknown task '{pair[end]}', expected one of {sorted(tasks)}",
                 )
-            if tasks[pair[end]]["backend"] != "sim":
+            if sweep["enabled"] and tasks[pair[end]]["backend"] != "sim":
                 raise config_error(
                     f"sweep.pairs.{i}.{end}",
                     "the sweep runs EXPLORE, so it needs sim tasks",

@@ -378,7 +378,7 @@ properties:
         minItems: 1
         items: {$ref: "#/$defs/simple_pair"}
         default: [{source: cube, target: ball}]
-        description: Pairs swept (simulated tasks only).
+        description: Pairs swept (simulated tasks only; checked when enabled).
       p_transfer:
         type: array
         minItems: 1

@@ -149,6 +149,18 @@ def test_commands_are_clamped_to_the_soft_limits(emulator, driver, config):
     assert all(s["error"] == 0 for s in emulator.snapshot())  # never an angle limit error
 
 
+def test_self_colliding_trajectories_are_truncated_before_they_move(emulator, driver):
+    from tests.conftest import folding_command
+
+    t, q = dmp.joint_trajectories(folding_command(), dmp.DmpParams(real_time_per_tau_s=0.5))
+    safe, trunc = arm.truncate_self_collisions(q, rate_hz=100.0)
+    assert trunc.truncated
+    log = driver.play(t, q)
+    assert log.truncated
+    np.testing.assert_allclose(log.commanded_deg, safe[np.rint(log.time_s * 100).astype(int)])
+    assert not arm.self_collisions(log.measured_deg).any()
+
+
 def test_one_dropped_or_corrupt_reply_is_retried_and_counted(emulator, driver):
     t, q = sweep(0.5)
     emulator.inject(Fault("drop", 3, after=10))

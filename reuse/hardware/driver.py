@@ -6,7 +6,7 @@ trajectory at the control rate: per cycle one GroupSyncWrite of goal position + 
 then one READ of the present position of each servo (RX firmware has no bulk read), logging
 (time, commanded, measured) per servo.
 
-Safety: commands are clamped to the soft limits; a timed-out or corrupt reply is retried once
+Safety: commands are clamped to the soft limits and checked for self-collision before they move; a timed-out or corrupt reply is retried once
 (and counted); a servo error bit, a second failure, a following error beyond the configured
 bound or Ctrl-C switches the torque off on every servo before the error propagates.
 """
@@ -26,6 +26,7 @@ from dynamixel_sdk import (COMM_RX_CORRUPT, COMM_RX_TIMEOUT, COMM_SUCCESS, Group
 
 from . import control_table as ct
 from .config import HardwareConfig
+from ..arm import truncate_self_collisions
 from ..errors import ReuseError
 
 BROADCAST_ID = 0xFE
@@ -103,6 +104,7 @@ class JointLog:
     overruns: int = 0             # cycles that started more than one period late
     skipped: int = 0              # samples skipped to stay in real time after an overrun
     clamped_samples: int = 0
+    truncated: bool = False       # the self-collision check cut the (clamped) trajectory
     start_perf_s: float = 0.0     # time.perf_counter() at the start, to align live capture
     stats: dict = field(default_factory=dict)
 
@@ -119,7 +121,7 @@ class JointLog:
         period = np.diff(self.cycle_start_s)
         return {"cycles": int(len(self.time_s)), "retries": int(self.retries), "overruns": int(self.overruns),
                 "skipped": int(self.skipped),
-                "clamped_samples": int(self.clamped_samples),
+                "clamped_samples": int(self.clamped_samples), "truncated": bool(self.truncated),
                 "max_tracking_error_deg": float(err.max()) if err.size else 0.0,
                 "rms_tracking_error_deg": float(np.sqrt((err ** 2).mean())) if err.size else 0.0,
                 "cycle_work_p50_ms": float(np.percentile(self.cycle_work_s, 50) * 1e3) if err.size else 0.0,
@@ -352,12 +354,15 @@ class ArmDriver:
     def play(self, time_s: np.ndarray, q_deg: np.ndarray) -> JointLog:
         """Play (T, 6) joint commands (degrees) sampled at the control rate; returns the log.
 
-        The arm first ramps slowly to the first sample if it is elsewhere.
+        The commands are clamped to the soft limits, then checked for self-collision (what is
+        played is what is checked); the arm first ramps slowly to the first sample if it is
+        elsewhere.
         """
         q_deg = np.asarray(q_deg, dtype=float)
         if q_deg.ndim != 2 or q_deg.shape[1] != len(self.ids):
             raise ReuseError(f"joint trajectory has shape {q_deg.shape}, expected (T, {len(self.ids)})")
         q, clamped = self.clamp(q_deg)
+        q, truncation = truncate_self_collisions(q, rate_hz=self.rate_hz)
         before = dict(self.stats)
         try:
             if not self.torque_enabled:
@@ -368,6 +373,7 @@ class ArmDriver:
             self.torque_off()
             raise
         log.clamped_samples = clamped
+        log.truncated = truncation.truncated
         log.retries = self.stats["retries"] - before["retries"]  # approach and settle included
         log.stats = {k: self.stats[k] - before[k] for k in self.stats}
         if not self.config.control["hold_between_interactions"]:

@@ -5,7 +5,8 @@
 inverse  At n = 1000 observations of a real cube EXPLORE run: median time per goal and reach
          error on the real scene (execute the inferred command) for
            nn-start   no optimisation: the nearest observed effect's command (the start point),
-           fast       exact LWLR Jacobian, squared error (the package default),
+           fast       exact LWLR Jacobian, squared error, package defaults (maxls included),
+           fast-maxlsK  the same with K line-search evaluations per iteration,
            analytic   exact Jacobian, norm objective,
            fd         finite-difference gradients, norm objective (original setup), fast LWLR,
            reference  finite differences, norm, plain reference LWLR (full sort, explicit pinv),
@@ -73,6 +74,7 @@ def reference_infer(model: PlainLWLR, Y, Xn, goal):
     res = minimize(lambda q: float(np.linalg.norm(goal - model.predict_normalised(q))), start,
                    method="L-BFGS-B", bounds=[(0.0, 1.0)] * Xn.shape[1],
                    options={"maxiter": 500, "ftol": 1e-5, "gtol": 1e-3})
+    reference_infer.nfev = res.nfev
     return np.clip(res.x, 0, 1)
 
 
@@ -100,14 +102,15 @@ def bench_inverse(tasks, out_dir, n_goals):
     variants = {
         "nn-start": lambda g: Xn[nearest_effect_index(Y, g)].copy(),
         "fast": LBFGSBInverse(model, gradient="analytic", objective="squared").infer_normalised,
+        **{f"fast-maxls{k}": LBFGSBInverse(model, maxls=k).infer_normalised for k in (10, 5, 3)},
         "analytic": LBFGSBInverse(model, gradient="analytic", objective="norm").infer_normalised,
-        "fd": LBFGSBInverse(model, gradient="finite-difference", objective="norm").infer_normalised,
+        "fd": LBFGSBInverse(model, gradient="finite-difference", objective="norm", maxls=20).infer_normalised,
         "reference": lambda g: reference_infer(plain, Y, Xn, g),
     }
     out = {"n_observations": int(len(X)), "salient_observations": int((Y[:, 2] >= 0.5).sum()),
-           "goals": n_goals}
+           "goals": n_goals, "load_average_at_start": os.getloadavg()}
     for name, infer in variants.items():
-        cpu, reach, pred = [], [], []
+        cpu, reach, pred, nfev = [], [], [], []
         for g in goals:
             best = np.inf  # best of 3 CPU times: the machine is shared; the reference is run once
             for _ in range(1 if name == "reference" else 3):
@@ -115,16 +118,20 @@ def bench_inverse(tasks, out_dir, n_goals):
                 qn = infer(g)
                 best = min(best, time.process_time() - t0)
             cpu.append(best)
+            owner = getattr(infer, "__self__", None)
+            nfev.append(owner.last_result.nfev if owner is not None else getattr(reference_infer, "nfev", 0)
+                        if name == "reference" else 0)
             effect = env.execute(model.denormalise(qn)).effect
             reach.append(float(np.linalg.norm(effect - g)))
             pred.append(float(np.linalg.norm(model.predict_normalised(qn) - g)))
         reach = np.array(reach)
-        out[name] = {"median_ms_per_goal": 1e3 * float(np.median(cpu)), "mean_ms_per_goal": 1e3 * float(np.mean(cpu)),
+        out[name] = {"load_average_after": os.getloadavg(), "median_ms_per_goal": 1e3 * float(np.median(cpu)), "mean_ms_per_goal": 1e3 * float(np.mean(cpu)),
+                     "median_evaluations_per_goal": float(np.median(nfev)),
                      "reach_error_mean_mm": float(reach.mean()), "reach_error_median_mm": float(np.median(reach)),
                      "reach_error_mean_cell_goals_mm": float(reach[half:].mean()),
                      "reach_error_mean_random_goals_mm": float(reach[:half].mean()),
                      "predicted_error_mean_mm": float(np.mean(pred)), "reach_errors": reach.tolist()}
-        print(f"inverse {name:9s}: median {out[name]['median_ms_per_goal']:8.2f} ms/goal, reach error mean "
+        print(f"inverse {name:12s}: median {out[name]['median_ms_per_goal']:8.2f} ms/goal ({np.median(nfev):5.0f} evaluations), reach error mean "
               f"{reach.mean():6.1f} mm (cell goals {reach[half:].mean():6.1f}, random goals "
               f"{reach[:half].mean():6.1f}), median {np.median(reach):6.1f} mm", flush=True)
     fast, ref = out["fast"], out["reference"]

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, RunFileError
+from ..learning.inverse import MAXLS
 
 DEFAULTS = dict(n=1000, k_boot=300, p_goal=0.9, p_random=0.8, p_transfer=0.5, grid_cells=20,
                 saliency_cells=2)
@@ -100,6 +101,9 @@ def _exploration_args(p, reuse: bool):
     p.add_argument("--inverse-gradient", choices=("analytic", "finite-difference"), default="analytic",
                    help="gradient of the LWLR prediction: exact Jacobian, or finite differences as in "
                         "the original setup (default analytic; same reach, see benchmarks)")
+    p.add_argument("--inverse-maxls", type=_positive_int, default=MAXLS,
+                   help=f"L-BFGS-B line-search evaluations per iteration (default {MAXLS}); the LWLR surface "
+                        "jumps where its neighbour set changes and a line search across a jump spends all of them")
     p.add_argument("--inverse-objective", choices=("squared", "norm"), default="squared",
                    help="minimise the squared error (default; smooth at the goal) or its norm")
     p.add_argument("--out", required=True, metavar="RUN.parquet", help="run file to write")
@@ -203,7 +207,7 @@ def _params(args, reuse: bool):
         grid_cells=args.grid_cells, saliency_cells=args.saliency_cells, lwlr_k=args.lwlr_k,
         inverse_maxiter=args.inverse_maxiter, inverse_ftol=args.inverse_ftol,
         inverse_gtol=args.inverse_gtol, inverse_gradient=args.inverse_gradient,
-        inverse_objective=args.inverse_objective)
+        inverse_objective=args.inverse_objective, inverse_maxls=args.inverse_maxls)
 
 
 def run_explore(args) -> int:

@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from ..errors import ConfigError
-from ..learning.inverse import GRADIENTS, OBJECTIVES, LBFGSBInverse
+from ..learning.inverse import GRADIENTS, MAXLS, OBJECTIVES, LBFGSBInverse
 from ..learning.lwlr import LWLRForwardModel
 from ..runfiles import Step
 from .grid import SensoryGrid
@@ -44,9 +44,10 @@ class ExplorationParams:
     inverse_gtol: float = 1e-3
     inverse_gradient: str = "analytic"
     inverse_objective: str = "squared"
+    inverse_maxls: int = MAXLS
 
     def __post_init__(self):
-        for name in ("n", "grid_cells", "saliency_cells", "inverse_maxiter"):
+        for name in ("n", "grid_cells", "saliency_cells", "inverse_maxiter", "inverse_maxls"):
             if int(getattr(self, name)) < 1:
                 raise ConfigError(f"parameter '{name}' is {getattr(self, name)!r}, expected an integer >= 1")
         if self.k_boot < 0:
@@ -110,7 +111,7 @@ class Explorer:
         self.model = LWLRForwardModel(self.motor_bounds, k=params.lwlr_k, capacity=max(params.n, 1))
         self.inverse = LBFGSBInverse(self.model, maxiter=params.inverse_maxiter, ftol=params.inverse_ftol,
                                      gtol=params.inverse_gtol, gradient=params.inverse_gradient,
-                                     objective=params.inverse_objective)
+                                     objective=params.inverse_objective, maxls=params.inverse_maxls)
         # goal cells: the (dx, dy) grid; an effect is salient when it falls in the upper
         # saliency cell of the 3-D grid (saliency >= 0.5 for 2 cells)
         self.goal_grid = SensoryGrid(self.sensory_bounds[:2], [params.grid_cells] * 2)

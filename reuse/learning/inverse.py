@@ -24,6 +24,7 @@ from .lwlr import LWLRForwardModel
 
 GRADIENTS = ("analytic", "finite-difference")
 OBJECTIVES = ("squared", "norm")
+MAXLS = 20  # line-search evaluations per iteration; 20 is scipy's default and the Fortran original's
 
 
 def nearest_effect_index(effects: np.ndarray, goal: np.ndarray) -> int:
@@ -36,14 +37,15 @@ class LBFGSBInverse:
     """Goal -> motor command through an LWLR forward model."""
 
     def __init__(self, model: LWLRForwardModel, maxiter: int = 500, ftol: float = 1e-5,
-                 gtol: float = 1e-3, gradient: str = "analytic", objective: str = "squared"):
+                 gtol: float = 1e-3, gradient: str = "analytic", objective: str = "squared",
+                 maxls: int = MAXLS):
         if gradient not in GRADIENTS:
             raise ReuseError(f"inverse gradient {gradient!r}, expected one of {', '.join(GRADIENTS)}")
         if objective not in OBJECTIVES:
             raise ReuseError(f"inverse objective {objective!r}, expected one of {', '.join(OBJECTIVES)}")
         self.objective = objective
         self.model = model
-        self.maxiter, self.ftol, self.gtol = int(maxiter), float(ftol), float(gtol)
+        self.maxiter, self.ftol, self.gtol, self.maxls = int(maxiter), float(ftol), float(gtol), int(maxls)
         self.gradient = gradient
         self.last_result = None
 
@@ -77,7 +79,7 @@ class LBFGSBInverse:
         res = minimize(
             self._objective(goal), start, jac=self.gradient == "analytic", method="L-BFGS-B",
             bounds=[(0.0, 1.0)] * model.dim,
-            options={"maxiter": self.maxiter, "ftol": self.ftol, "gtol": self.gtol},
+            options={"maxiter": self.maxiter, "ftol": self.ftol, "gtol": self.gtol, "maxls": self.maxls},
         )
         self.last_result = res
         return np.clip(res.x, 0.0, 1.0)

@@ -62,9 +62,8 @@ class LWLRForwardModel:
             raise ReuseError(f"LWLR k = {self.k}, expected a positive integer")
         self._lo, self._span = b[:, 0], b[:, 1] - b[:, 0]
         self._capacity = max(int(capacity), 1)
-        self._xa = np.empty((self._capacity, self.dim + 1))  # [1, normalised x]
+        self._xay = None  # (capacity, 1 + d + p): [1, normalised x, y], allocated at the first update
         self._sq = np.empty(self._capacity)
-        self._y = None
         self._v = np.zeros(self.dim + 1)  # scratch [0, -2 q] for the neighbour gemv
         self.n = 0
 
@@ -83,7 +82,7 @@ class LWLRForwardModel:
         cap = self._capacity
         while cap < need:
             cap *= 2
-        for name in ("_xa", "_sq", "_y"):
+        for name in ("_xay", "_sq"):
             old = getattr(self, name)
             if old is None:
                 continue
@@ -103,32 +102,34 @@ class LWLRForwardModel:
             raise ReuseError(f"LWLR got commands of shape {X.shape}, expected (n, {self.dim})")
         if Y.ndim != 2 or Y.shape[0] != X.shape[0]:
             raise ReuseError(f"LWLR got effects of shape {Y.shape}, expected ({X.shape[0]}, p)")
-        if self._y is None:
-            self._y = np.empty((self._capacity, Y.shape[1]))
-        elif Y.shape[1] != self._y.shape[1]:
-            raise ReuseError(f"LWLR effect dimension {Y.shape[1]}, expected {self._y.shape[1]}")
+        p = Y.shape[1]
+        if self._xay is None:
+            self._xay = np.empty((self._capacity, 1 + self.dim + p))
+        elif p != self._xay.shape[1] - 1 - self.dim:
+            raise ReuseError(f"LWLR effect dimension {p}, expected {self._xay.shape[1] - 1 - self.dim}")
         m = X.shape[0]
         self._grow(self.n + m)
         xn = self.normalise(X)
-        self._xa[self.n: self.n + m, 0] = 1.0
-        self._xa[self.n: self.n + m, 1:] = xn
+        rows = self._xay[self.n: self.n + m]
+        rows[:, 0] = 1.0
+        rows[:, 1: 1 + self.dim] = xn
+        rows[:, 1 + self.dim:] = Y
         self._sq[self.n: self.n + m] = np.einsum("ij,ij->i", xn, xn)
-        self._y[self.n: self.n + m] = Y
         self.n += m
         return self
 
     def fit(self, X, Y) -> "LWLRForwardModel":
         self.n = 0
-        self._y = None
+        self._xay = None
         return self.update_many(X, Y)
 
     @property
     def X_normalised(self) -> np.ndarray:
-        return self._xa[: self.n, 1:]
+        return self._xay[: self.n, 1: 1 + self.dim] if self._xay is not None else np.empty((0, self.dim))
 
     @property
     def Y(self) -> np.ndarray:
-        return self._y[: self.n] if self._y is not None else np.empty((0, 0))
+        return self._xay[: self.n, 1 + self.dim:] if self._xay is not None else np.empty((0, 0))
 
     # -- prediction ---------------------------------------------------------------------
     def _neighbours(self, qn: np.ndarray) -> np.ndarray:
@@ -138,43 +139,45 @@ class LWLRForwardModel:
         # |x_k - q|^2 - |q|^2 = |x_k|^2 - 2 x_k . q, as one gemv on the [1, x] rows
         v = self._v
         np.multiply(qn, -2.0, out=v[1:])
-        d2 = self._xa[:n] @ v
+        d2 = self._xay[:n, : self.dim + 1] @ v
         d2 += self._sq[:n]
         return np.argpartition(d2, self.k - 1)[: self.k]
 
     def _fit_at(self, qn: np.ndarray, with_z: bool):
         """The local affine fit at normalised query qn (the hot path: kept to few numpy calls).
 
-        Returns (aq, xa, diff, d2, dist, sigma, w, y, beta, z) with aq = [1, qn] and
-        z = pinv(A) aq (only when with_z; needed by the Jacobian).
+        Returns (xa, diff, d2, dist, sigma, w, y, beta, z) with z = pinv(A) [1, qn] (only
+        when with_z; the Jacobian needs it).
         """
         if self.n == 0:
             raise ReuseError("LWLR has no observations; call fit or update first")
         idx = self._neighbours(qn)
-        xa = self._xa[idx]  # (k, d + 1), first column ones
-        diff = xa[:, 1:] - qn
+        d1 = self.dim + 1
+        rows = self._xay[idx]  # (k, d + 1 + p): [1, x, y] in one gather
+        xa = rows[:, :d1]
+        diff = rows[:, 1:d1] - qn
         d2 = np.einsum("ij,ij->i", diff, diff)
         dist = np.sqrt(d2)
         sigma = dist.sum() / dist.size
         w = np.exp(d2 * (-1.0 / (sigma * sigma))) if sigma > 0 else np.ones_like(d2)
-        y = self._y[idx]
-        xw = xa * w[:, None]
-        aq = np.empty(self.dim + 1)
-        aq[0] = 1.0
-        aq[1:] = qn
-        p = y.shape[1]
-        rhs = np.empty((self.dim + 1, p + 1 if with_z else p))
-        rhs[:, :p] = xw.T @ y
+        ab = xa.T @ (rows * w[:, None])  # [A | B] = Xa^T W [Xa | Y], one product
+        p = rows.shape[1] - d1
         if with_z:
-            rhs[:, p] = aq
-        sol = _solve_psd(xa.T @ xw, rhs)
-        return aq, xa, diff, d2, dist, sigma, w, y, sol[:, :p], (sol[:, p] if with_z else None)
+            rhs = np.empty((d1, p + 1))
+            rhs[0, 0] = 1.0  # z = pinv(A) [1, qn]
+            rhs[1:, 0] = qn
+            rhs[:, 1:] = ab[:, d1:]
+            sol = _solve_psd(ab[:, :d1], rhs)
+            beta, z = sol[:, 1:], sol[:, 0]
+        else:
+            beta, z = _solve_psd(ab[:, :d1], ab[:, d1:]), None
+        return xa, diff, d2, dist, sigma, w, rows[:, d1:], beta, z
 
     def predict_normalised(self, qn) -> np.ndarray:
         """Prediction (p,) at one normalised query (d,)."""
         qn = np.asarray(qn, dtype=float)
-        aq, *_, beta, _ = self._fit_at(qn, with_z=False)
-        return aq @ beta
+        beta = self._fit_at(qn, with_z=False)[7]
+        return beta[0] + qn @ beta[1:]
 
     def predict(self, X) -> np.ndarray:
         """Predicted effects for raw commands X (d,) -> (p,) or (m, d) -> (m, p)."""
@@ -197,15 +200,15 @@ class LWLRForwardModel:
         ds = -mean_k(diff_k / d_k).
         """
         qn = np.asarray(qn, dtype=float)
-        aq, xa, diff, d2, dist, sigma, w, y, beta, z = self._fit_at(qn, with_z=True)
-        pred = aq @ beta
+        xa, diff, d2, dist, sigma, w, y, beta, z = self._fit_at(qn, with_z=True)
+        pred = beta[0] + qn @ beta[1:]
         jac = beta[1:].T.copy()
         if sigma <= 0 or dist.size < 2:
             return pred, jac
-        inv_dist = np.divide(1.0, dist, out=np.zeros_like(dist), where=dist > 0)
+        inv_dist = 1.0 / np.maximum(dist, 1e-300)  # diff is 0 where dist is 0: the term vanishes
         dsigma = (diff.T @ inv_dist) * (-1.0 / dist.size)
         g = (y - xa @ beta) * ((xa @ z) * w)[:, None]  # (k, p): r_k c_k w_k
-        inv_s2 = 1.0 / (sigma * sigma)
-        jac += (2.0 * inv_s2) * (g.T @ diff)
-        jac += np.outer((2.0 * inv_s2 / sigma) * (g.T @ d2), dsigma)
+        two_s2 = 2.0 / (sigma * sigma)
+        grad_w = diff * two_s2 + (d2 * (two_s2 / sigma))[:, None] * dsigma  # dw_k / w_k, (k, d)
+        jac += g.T @ grad_w
         return pred, jac

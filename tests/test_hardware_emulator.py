@@ -42,6 +42,15 @@ def bus():
     return ServoBus.arm()
 
 
+@pytest.fixture
+def wide_sdk_timeout(monkeypatch):
+    """The stock SDK's packet timeout is 2 x LATENCY_TIMER + 2 ms (34 ms); widen it (tests only)
+    so a loaded machine cannot fake a missing reply."""
+    import dynamixel_sdk.port_handler as sdk_port
+
+    monkeypatch.setattr(sdk_port, "LATENCY_TIMER", 250)
+
+
 def test_ping_reply_is_the_manual_example_and_models_match(bus):
     assert send(bus, instruction(1, 1)) == [b"\xff\xff\x01\x02\x00\xfc"]
     for servo_id, model in zip(range(1, 7), (64, 64, 64, 28, 28, 28)):
@@ -192,7 +201,7 @@ def test_parse_fault():
         parse_fault("melt:1")
 
 
-def test_real_sdk_over_the_pty():
+def test_real_sdk_over_the_pty(wide_sdk_timeout):
     """dynamixel-sdk's own PortHandler and Protocol 1.0 packet handler against the pty."""
     with BusEmulator() as emu:
         port = PortHandler(emu.port)
@@ -211,7 +220,7 @@ def test_real_sdk_over_the_pty():
             port.closePort()
 
 
-def test_emulate_bus_command_prints_a_port_the_sdk_can_use():
+def test_emulate_bus_command_prints_a_port_the_sdk_can_use(wide_sdk_timeout):
     proc = subprocess.Popen([sys.executable, "-m", "reuse", "emulate-bus", "--duration", "20",
                              "--fault", "overload:2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)

@@ -139,7 +139,8 @@ def test_make_hybrid_environment_reads_the_config_file(task, emulator, tmp_path)
     with make_hybrid_environment(task, hw, port=emulator.port) as env:  # --port wins over bus.port
         assert env.describe()["hardware"]["port"] == emulator.port
         assert env.journal.dir == tmp_path / "journals" / "cube45"
-        assert all(s["torque_limit"] in (512, 716) for s in emulator.snapshot())  # configured
+        snap = emulator.snapshot()
+        assert [s["torque_limit"] for s in snap] == [512, 512, 512, 716, 512, 512]  # configured
     assert not any(torques(emulator))
 
 
@@ -173,6 +174,7 @@ def test_motive_csv_capture_source(task, commands, emulator, tmp_path):
     raw = load_config().to_dict()
     raw["capture"].update(source="motive-csv", calibration={"matrix": m.tolist()})
     raw["capture"]["motive_csv"].update(directory=str(tmp_path / "motive"), wait_s=20.0)
+    raw["capture"]["max_gap_s"] = 0.5  # this 'camera' is a Python thread: on a loaded machine it stalls
     config = validate(raw)
     (tmp_path / "motive").mkdir()
     jm = config.joint_map

@@ -460,7 +460,9 @@ class BusEmulator:
             return
         self._stop.set()
         os.write(self._wake_w, b"x")
-        self._thread.join(timeout=2.0)
+        # Join for real before closing: a thread still in select() on a closed descriptor
+        # number could otherwise read from whatever reuses that number (another pty).
+        self._thread.join()
         self._thread = None
         for fd in (self._master, self._slave, self._wake_r, self._wake_w):
             os.close(fd)
@@ -500,7 +502,7 @@ class BusEmulator:
         master = self._master
         while not self._stop.is_set():
             ready, _, _ = select.select([master, self._wake_r], [], [], 0.05)
-            if master not in ready:
+            if master not in ready or self._stop.is_set():
                 continue
             try:
                 data = os.read(master, 4096)

@@ -1,15 +1,20 @@
 """Inverse models (SPEC section 5).
 
 * ``LBFGSBInverse``: minimise ||y_goal - LWLR(x)|| over [0, 1]^d with L-BFGS-B, started at
-  the command of the observation whose effect is nearest to the goal (paper IV-A.2). The
-  original setup used finite-difference gradients (scipy's default 2-point scheme); the
-  default here is the analytic Jacobian of the LWLR prediction for the current neighbour
-  set (see LWLRForwardModel.predict_with_jacobian). The objective is the squared error by
-  default: the same minimiser as the norm, but smooth at the goal, where the norm's kink makes
-  L-BFGS-B crawl (measured on a 1000-step cube run: 10 instead of 45 evaluations per goal, and a
-  lower final error); the explauto lineage of the original code also minimises the sum of
-  squares. ``objective="norm"`` gives the literal form. benchmarks/bench_learning.py compares
-  the variants on the real scene.
+  the command of the observation whose effect is nearest to the goal (paper IV-A.2), with the
+  original stopping rules (maxiter 500, ftol 1e-5, gtol 1e-3). The original setup used
+  finite-difference gradients (scipy's 2-point scheme: 27 evaluations per gradient); the
+  default here is the exact Jacobian of the LWLR prediction for the current neighbour set
+  (LWLRForwardModel.predict_with_jacobian). The objective is the squared error by default:
+  the same minimiser as the norm but smooth at the goal, and what the explauto lineage of
+  the original code minimises; ``objective="norm"`` gives the literal form. The line-search
+  budget is 5 (see MAXLS). benchmarks/bench_learning.py compares the variants on the real
+  scene at n = 1000 (cube run, 40 goals, one core): median 2.4 ms per goal for the default
+  against 163 ms with finite differences and 711 ms with finite differences on a plain
+  reference LWLR, with a reach error (executing the inferred command) of 81 mm against 84 mm
+  and 82 mm. (Executing the nearest neighbour's command unchanged reaches 27 mm: on this
+  chaotic push scene the LWLR's smooth local model does not predict what small command
+  changes do; goal babbling therefore explores around known commands.)
 * ``NearestNeighbourInverse``: the test inverse model of the evaluation (paper V-C): the
   command of the observation whose effect is nearest to the goal.
 """
@@ -24,7 +29,12 @@ from .lwlr import LWLRForwardModel
 
 GRADIENTS = ("analytic", "finite-difference")
 OBJECTIVES = ("squared", "norm")
-MAXLS = 20  # line-search evaluations per iteration; 20 is scipy's default and the Fortran original's
+# Line-search evaluations per iteration. The original setup left scipy's 20. The LWLR surface
+# jumps wherever the k-nearest set changes (the k-th neighbour enters with weight ~exp(-1)), a
+# line search cannot satisfy the Wolfe conditions across a jump and spent all 20: ~110
+# evaluations per goal at n = 1000 on a real cube run. With 5: ~24 evaluations, 2.4 ms instead
+# of 10 ms per goal, and the same reach error on the real scene (benchmarks/bench_learning.py).
+MAXLS = 5
 
 
 def nearest_effect_index(effects: np.ndarray, goal: np.ndarray) -> int:

@@ -62,7 +62,10 @@ def run_emulate_bus(args) -> int:
     print(emu.port, flush=True)
     print(f"emulating servos {cfg.ids} (models {cfg.models}) at {cfg.baud_rate} baud on {emu.port}; "
           f"Ctrl-C to stop", file=sys.stderr, flush=True)
-    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    def stop(*_):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)  # `kill` stops it like Ctrl-C
     try:
         if args.duration is not None:
             time.sleep(args.duration)

@@ -2,17 +2,17 @@
 
     python benchmarks/bench_hardware.py [--trajectories 2] [--replays 30]
 
-timer    Baseline: a bare 100 Hz sleep loop for 10 s on this machine (how late the OS wakes
-         us up: scheduler jitter that no control loop can beat).
+timer    Baseline: the driver's 100 Hz scheduling for 10 s with no bus work (how late this
+         machine wakes a sleeping loop: jitter and skipped slots no control loop can beat).
 loop     The driver playing full 10 s DMP trajectories at 100 Hz against the byte-level
          emulator through dynamixel-sdk, with the emulator in a thread of this process and in a
          separate `reuse emulate-bus` process: achieved cycle rate, cycle work time (one sync
          write + six reads) p50/p99, period p50/p99, overruns, tracking error.
          Target: 100 Hz held with p99 < 10 ms.
-replay   Hybrid replay of one captured 10 s path (FK of the measured joints resampled to the
+replay   Hybrid replay of a captured 10 s path (FK of the measured joints resampled to the
          scene grid, then the pybullet scene with the virtual cube45), median over --replays,
-         for a path that touches the object and one that does not, against the baseline of a
-         full simulated episode of the same command. Target: <= 15 ms median.
+         for each captured path that touches the object and one that does not, against the
+         baseline of a full simulated episode of the same command. Target: <= 15 ms median.
 
 Results: benchmarks/results/bench_hardware.json.
 """
@@ -50,17 +50,26 @@ def pct(x, q):
 
 
 def timer_baseline(seconds=10.0, rate=100.0):
-    late = []
+    """The driver's scheduling (sleep to the slot, jump ahead when more than a period late)
+    with no bus work at all: what the machine allows any 100 Hz loop."""
+    period, n = 1.0 / rate, int(seconds * rate) + 1
+    late, starts, k, skipped = [], [], 0, 0
     t0 = time.perf_counter()
-    for k in range(int(seconds * rate)):
-        target = t0 + k / rate
-        delay = target - time.perf_counter()
+    while k < n:
+        delay = t0 + k * period - time.perf_counter()
         if delay > 0:
             time.sleep(delay)
-        late.append(time.perf_counter() - target)
-    late = np.array(late)
-    return {"wakeup_late_p50_ms": pct(late, 50), "wakeup_late_p99_ms": pct(late, 99),
-            "late_over_5ms": int((late > 0.005).sum()), "cycles": len(late)}
+        elif delay < -period:
+            j = min(int((time.perf_counter() - t0) / period), n - 1)
+            skipped, k = skipped + j - k, j
+        now = time.perf_counter()
+        late.append(now - (t0 + k * period))
+        starts.append(now)
+        k += 1
+    played = len(starts)
+    return {"achieved_rate_hz": float((played - 1) / (starts[-1] - starts[0])), "cycles": played,
+            "skipped_samples": skipped, "wakeup_late_p50_ms": pct(late, 50), "wakeup_late_p99_ms": pct(late, 99),
+            "period_p50_ms": pct(np.diff(starts), 50), "period_p99_ms": pct(np.diff(starts), 99)}
 
 
 def pick_commands(task, n_touch, rng):
@@ -82,7 +91,9 @@ def pick_commands(task, n_touch, rng):
 
 def play(port, commands, config):
     logs = []
-    with ArmDriver(config, port=port) as driver:  # the SDK's own packet timeout: nothing widened
+    # Packet timeout widened to 250 ms as in the tests: on a shared machine the *emulator* can be
+    # descheduled for longer than the SDK's 34 ms, which a real servo never is. Retries are counted.
+    with ArmDriver(config, port=port, packet_timeout_ms=250.0) as driver:
         for x in commands:
             t, q = dmp.joint_trajectories(x)
             q, _ = arm.truncate_self_collisions(q)
@@ -145,7 +156,8 @@ def time_sim(x, task, repeats):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--trajectories", type=int, default=2, help="10 s trajectories per loop setup")
+    ap.add_argument("--trajectories", type=int, default=3,
+                    help="contact trajectories (all but one in the thread setup, plus one without contact)")
     ap.add_argument("--replays", type=int, default=30)
     ap.add_argument("--seed", type=int, default=5)
     args = ap.parse_args(argv)
@@ -168,25 +180,32 @@ def main(argv=None):
     out["loop_emulator_process"] = loop_stats(logs_p)
     print(json.dumps(out["loop_emulator_process"]), flush=True)
 
-    for name, loop, stats in (("thread", logs, out["loop_emulator_thread"]),
-                              ("process", logs_p, out["loop_emulator_process"])):
-        stats["period_p99_over_timer_p99"] = stats["period_p99_ms"] / max(
-            out["timer"]["wakeup_late_p99_ms"] + 1e3 / 100.0, 1e-9)
+    for key in ("loop_emulator_thread", "loop_emulator_process"):
+        stats = out[key]
+        stats["rate_over_timer_rate"] = stats["achieved_rate_hz"] / out["timer"]["achieved_rate_hz"]
+        stats["period_p99_over_timer_period_p99"] = stats["period_p99_ms"] / out["timer"]["period_p99_ms"]
 
     print("hybrid replay of captured 10 s paths ...", flush=True)
-    contact_ms, contact = time_replay(logs_p[0], task, args.replays)
+    captured = [(logs[i], touch[i]) for i in range(len(touch) - 1)] + [(logs_p[0], touch[-1])]
+    paths = []
+    for log, x in captured:
+        ms, result = time_replay(log, task, args.replays)
+        paths.append({"median_ms": ms, "physics_steps": int(result.physics_steps),
+                      "effect": result.effect.tolist(),
+                      "baseline_sim_episode_median_ms": time_sim(x, task, args.replays)})
     miss_ms, missed = time_replay(logs[-1], task, args.replays)
+    medians = [p["median_ms"] for p in paths]
     out["replay"] = {
-        "contact_path_median_ms": contact_ms, "contact_effect": contact.effect.tolist(),
-        "contact_physics_steps": int(contact.physics_steps),
+        "contact_paths": paths, "contact_median_of_medians_ms": float(np.median(medians)),
+        "contact_worst_median_ms": float(max(medians)),
         "no_contact_path_median_ms": miss_ms, "no_contact_effect": missed.effect.tolist(),
-        "baseline_sim_episode_contact_median_ms": time_sim(touch[-1], task, args.replays),
         "baseline_sim_episode_no_contact_median_ms": time_sim(miss, task, args.replays),
         "target_ms": REPLAY_TARGET_MS,
     }
     r = out["replay"]
-    r["contact_over_target"] = contact_ms / REPLAY_TARGET_MS
-    r["contact_over_sim_episode"] = contact_ms / r["baseline_sim_episode_contact_median_ms"]
+    r["contact_over_target"] = r["contact_median_of_medians_ms"] / REPLAY_TARGET_MS
+    r["contact_over_sim_episode"] = r["contact_median_of_medians_ms"] / float(
+        np.median([p["baseline_sim_episode_median_ms"] for p in paths]))
     print(json.dumps(r), flush=True)
 
     RESULTS.mkdir(parents=True, exist_ok=True)
@@ -194,9 +213,11 @@ def main(argv=None):
     loop = out["loop_emulator_process"]
     print(f"\nloop (separate emulator process): {loop['achieved_rate_hz']:.1f} Hz, work p50 "
           f"{loop['cycle_work_p50_ms']:.2f} ms / p99 {loop['cycle_work_p99_ms']:.2f} ms (budget {BUDGET_MS:g} ms), "
-          f"{loop['overruns']} overruns; timer baseline p99 late {out['timer']['wakeup_late_p99_ms']:.2f} ms")
-    print(f"replay of a captured 10 s contact path: median {contact_ms:.2f} ms (target {REPLAY_TARGET_MS:g} ms, "
-          f"sim episode {r['baseline_sim_episode_contact_median_ms']:.2f} ms)")
+          f"{loop['overruns']} overruns; bare-timer baseline {out['timer']['achieved_rate_hz']:.1f} Hz, period p99 "
+          f"{out['timer']['period_p99_ms']:.2f} ms")
+    print(f"replay of captured 10 s contact paths: median {r['contact_median_of_medians_ms']:.2f} ms "
+          f"(per path {', '.join(f'{m:.1f}' for m in medians)} ms; target {REPLAY_TARGET_MS:g} ms; "
+          f"x{r['contact_over_sim_episode']:.2f} of a full sim episode); no contact {miss_ms:.2f} ms")
     return 0
 
 

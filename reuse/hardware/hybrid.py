@@ -163,9 +163,11 @@ class HybridEnvironment:
             raise
         result = replay(path.time_s, path.marker_mm, self.task, prefilter=self.prefilter, record=True)
         q_grid = cap.measured_joints_on(log, path.time_s)
-        recording = Recording(path.time_s, q_grid, path.marker_mm, result.object_mm, result.first_contact_time_s)
+        quat = getattr(result, "object_quat", None)
+        recording = Recording(path.time_s, q_grid, path.marker_mm, result.object_mm, result.first_contact_time_s,
+                              quat)
         arrays = dict(planned, **_log_arrays(log), **raw, marker_time_s=path.time_s, marker_mm=path.marker_mm,
-                      q_deg=q_grid, object_mm=result.object_mm, effect=result.effect)
+                      q_deg=q_grid, object_mm=result.object_mm, object_quat=quat, effect=result.effect)
         self.journal.write(x, "ok", arrays, capture=self.source.name, config_sha256=self.config.digest(),
                            first_contact_time_s=result.first_contact_time_s, summary=log.summary(), **trunc)
         return Outcome(np.asarray(result.effect, float), bool(truncation.truncated), recording, truncation)
@@ -208,7 +210,8 @@ def _log_arrays(log) -> dict:
 def _outcome_from_journal(stored: dict) -> Outcome:
     rec = stored["record"]
     fc = rec.get("first_contact_time_s")
-    recording = Recording(stored["marker_time_s"], stored["q_deg"], stored["marker_mm"], stored["object_mm"], fc)
+    recording = Recording(stored["marker_time_s"], stored["q_deg"], stored["marker_mm"], stored["object_mm"], fc,
+                          stored.get("object_quat"))
     truncation = arm.Truncation(bool(rec["truncated"]), rec["collision_index"], rec["hold_index"])
     return Outcome(np.asarray(stored["effect"], float), truncation.truncated, recording, truncation)
 

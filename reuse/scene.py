@@ -85,11 +85,8 @@ class Scene:
         pb.setCollisionFilterGroupMask(body, -1, group, mask, physicsClientId=self.client)
         return body
 
-    def _build(self, start=None):
-        """Create the world; the object at `start` (position mm, quaternion) and asleep, or at
-        its nominal pose, awake, to settle. Episodes rebuild the world from scratch because
-        Bullet's restoreState leaves contact caches behind, and results depended on the
-        previous episode."""
+    def _build(self):
+        """The static world (table, walls, ceiling), then the object and the marker."""
         t, c = self.task, self.client
         ph = t.physics
         pb.setGravity(0, 0, -9.81, physicsClientId=c)
@@ -114,21 +111,30 @@ class Scene:
 
         h = t.size_mm / 2.0
         if t.shape == "cube":
-            shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[h * MM] * 3, physicsClientId=c)
+            self._object_shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[h * MM] * 3, physicsClientId=c)
         else:
-            shape = pb.createCollisionShape(pb.GEOM_SPHERE, radius=h * MM, physicsClientId=c)
+            self._object_shape = pb.createCollisionShape(pb.GEOM_SPHERE, radius=h * MM, physicsClientId=c)
+        self._marker_shape = pb.createCollisionShape(pb.GEOM_SPHERE, radius=t.marker_diameter_mm / 2.0 * MM,
+                                                     physicsClientId=c)
+        self._add_movers()
+
+    def _add_movers(self, start=None):
+        """Create the object (at `start` = (position mm, quaternion), asleep; or at its nominal
+        pose, awake, to settle) and the marker. Episodes re-create both, because bodies that
+        lived through an episode keep Bullet contact caches (restoreState does not reset them)
+        and effects then depended on the episode before."""
+        t, c = self.task, self.client
+        ph = t.physics
         x, y = t.position_mm
-        self.object = self._body(shape, t.mass_kg, (x, y, t.table_z_mm + h), OBJECT_GROUP,
-                                 MARKER_GROUP | STATIC_GROUP)
+        self.object = self._body(self._object_shape, t.mass_kg, (x, y, t.table_z_mm + t.size_mm / 2.0),
+                                 OBJECT_GROUP, MARKER_GROUP | STATIC_GROUP)
         if start is not None:
             pb.resetBasePositionAndOrientation(self.object, start[0] * MM, start[1], physicsClientId=c)
         pb.changeDynamics(self.object, -1, lateralFriction=ph.lateral_friction,
                           rollingFriction=ph.rolling_friction, spinningFriction=ph.spinning_friction,
                           restitution=ph.restitution, sleepThreshold=ph.sleep_threshold, frictionAnchor=0,
                           activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING, physicsClientId=c)
-        marker = pb.createCollisionShape(pb.GEOM_SPHERE, radius=t.marker_diameter_mm / 2.0 * MM,
-                                         physicsClientId=c)
-        self.marker = self._body(marker, 0, PARKED_MM, MARKER_GROUP, OBJECT_GROUP)
+        self.marker = self._body(self._marker_shape, 0, PARKED_MM, MARKER_GROUP, OBJECT_GROUP)
         if start is not None:
             self._sleep()
 
@@ -194,13 +200,15 @@ class Scene:
 
         c, marker, body = self.client, self.marker, self.object
         dt = self.task.physics.time_step_s
-        pb.resetSimulation(physicsClientId=c)
-        self._build((self.start_mm, self.start_quat))
+        pb.removeBody(self.object, physicsClientId=c)
+        pb.removeBody(self.marker, physicsClientId=c)
+        self._add_movers((self.start_mm, self.start_quat))
         marker, body = self.marker, self.object
         # Plain Python floats in the loop: numpy scalar arithmetic costs more than the physics.
-        targets = (path[1:] * MM).tolist()
-        velocity = (np.diff(path, axis=0) * (MM / dt)).tolist()
-        ahead = path[1:].tolist()
+        # Flat lists: nested tolist() of 2400 rows costs more than the stepping it serves.
+        targets = (path[1:] * MM).ravel().tolist()
+        velocity = (np.diff(path, axis=0) * (MM / dt)).ravel().tolist()
+        ahead = path[1:].ravel().tolist()
         reset_pose, reset_vel, step = pb.resetBasePositionAndOrientation, pb.resetBaseVelocity, pb.stepSimulation
         get_vel, get_pose, contacts = pb.getBaseVelocity, pb.getBasePositionAndOrientation, pb.getContactPoints
         wake_up = pb.ACTIVATION_STATE_WAKE_UP
@@ -230,12 +238,13 @@ class Scene:
                 i += int(later[0])
             if record and i > last:
                 trace[last + 1:i + 1], quats[last + 1:i + 1] = obj, quat
-            px, py, pz = ahead[i]
+            k = 3 * i
+            px, py, pz = ahead[k:k + 3]
             d2 = (px - ox) ** 2 + (py - oy) ** 2 + (pz - oz) ** 2
             close = d2 < reach2
             if close:
-                reset_pose(marker, targets[i], identity, physicsClientId=c)
-                reset_vel(marker, velocity[i], (0.0, 0.0, 0.0), physicsClientId=c)
+                reset_pose(marker, targets[k:k + 3], identity, physicsClientId=c)
+                reset_vel(marker, velocity[k:k + 3], (0.0, 0.0, 0.0), physicsClientId=c)
                 parked = False
             elif not parked:  # out of reach: it cannot touch, so keep it out of the way
                 reset_pose(marker, PARKED, identity, physicsClientId=c)

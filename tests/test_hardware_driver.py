@@ -230,3 +230,24 @@ def test_ramps_to_the_start_pose_when_the_arm_is_elsewhere(config):
             t = np.arange(11) / 100.0
             log = d.play(t, np.zeros((11, 6)))
             assert np.abs(log.measured_deg).max() < config.control["start_tolerance_deg"] + 1
+
+
+def test_status_return_level_1_offsets_and_a_reversed_servo(config):
+    """Writes go unanswered at level 1; ticks carry the zero offsets and a reversed joint."""
+    raw = config.to_dict()
+    raw["servos"].update(status_return_level=1, zero_offsets_ticks=[10, -20, 0, 0, 0, 5],
+                         directions=[1, 1, -1, 1, 1, 1])
+    cfg = validate(raw)
+    zero = (512 + np.array([10, -20, 0, 0, 0, 5])).tolist()
+    with BusEmulator(ServoBus.arm(positions=zero)) as emu:
+        with ArmDriver(cfg, port=emu.port, packet_timeout_ms=TEST_TIMEOUT_MS) as d:
+            assert [s.table[ct.STATUS_RETURN_LEVEL] for s in emu.bus.servos] == [1] * 6
+            t = np.arange(31) / 100.0
+            q = np.zeros((31, 6))
+            q[:, 2] = np.linspace(0, 6, 31)  # joint 3 to +6 deg: reversed, so ticks go down
+            log = d.play(t, q)
+            assert log.stats["timeouts"] == 0
+            assert np.abs(log.measured_deg[0]).max() <= ct.DEG_PER_TICK  # the zero pose reads 0 deg
+            assert log.commanded_ticks[-1].tolist() == [522, 492, 512 - 20, 512, 512, 517]
+            assert emu.bus.servo(3).word(ct.GOAL_POSITION) == 492
+        assert not any(torques(emu))

@@ -168,9 +168,11 @@ class HybridEnvironment:
                               quat)
         arrays = dict(planned, **_log_arrays(log), **raw, marker_time_s=path.time_s, marker_mm=path.marker_mm,
                       q_deg=q_grid, object_mm=result.object_mm, object_quat=quat, effect=result.effect)
+        trunc["truncated"] = bool(truncation.truncated or log.truncated)
         self.journal.write(x, "ok", arrays, capture=self.source.name, config_sha256=self.config.digest(),
                            first_contact_time_s=result.first_contact_time_s, summary=log.summary(), **trunc)
-        return Outcome(np.asarray(result.effect, float), bool(truncation.truncated), recording, truncation)
+        truncated = bool(truncation.truncated or log.truncated)  # the driver re-checks after clamping
+        return Outcome(np.asarray(result.effect, float), truncated, recording, truncation)
 
     def describe(self) -> dict:
         c = self.config

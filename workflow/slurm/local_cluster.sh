@@ -7,7 +7,8 @@
 #   workflow/slurm/local_cluster.sh status    # sinfo + squeue
 #   workflow/slurm/local_cluster.sh stop      # stops the daemons this script started
 #
-# Clients find the cluster through SLURM_CONF=$REUSE_SLURM_DIR/slurm.conf (printed by `start`).
+# Clients find the cluster through SLURM_CONF=$REUSE_SLURM_DIR/slurm.conf (printed by `start`);
+# /etc/slurm/slurm.conf becomes a symlink to it unless a real configuration is installed there.
 # MinJobAge is 300 s so that squeue still lists finished jobs when Snakemake polls it.
 set -euo pipefail
 
@@ -73,6 +74,12 @@ start_munge() {
 start() {
     command -v slurmctld >/dev/null || die "slurmctld not found: run '$0 install' first"
     write_conf
+    # Job steps (srun inside a batch job) read the default /etc/slurm/slurm.conf whatever the
+    # submitter's SLURM_CONF: point it here unless a real cluster config is installed.
+    if [ ! -e /etc/slurm/slurm.conf ] || [ -L /etc/slurm/slurm.conf ]; then
+        mkdir -p /etc/slurm
+        ln -sfn "$CONF" /etc/slurm/slurm.conf
+    fi
     start_munge
     export SLURM_CONF="$CONF"
     pgrep -F "$DIR/slurmctld.pid" >/dev/null 2>&1 || slurmctld -f "$CONF"

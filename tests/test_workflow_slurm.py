@@ -1,0 +1,107 @@
+"""The workflow on a real single-node SLURM cluster (Debian slurm-wlm + munge, started here by
+workflow/slurm/local_cluster.sh) with the slurm profile: grouped submissions, squeue as the status
+command, and outputs identical to a local run. Skips, saying why, only where the daemons cannot
+be installed or started."""
+
+import json
+import os
+import shutil
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.test_workflow_helpers import MICRO, REPO, configfiles, make_workdir, outputs, parquet_content, snakemake
+
+SCRIPT = REPO / "workflow/slurm/local_cluster.sh"
+STATE = Path(os.environ.get("REUSE_SLURM_DIR", "/tmp/reuse-slurm"))
+
+
+def _run(*args, env=None, timeout=900):
+    return subprocess.run([str(SCRIPT), *args], capture_output=True, text=True, timeout=timeout,
+                          env={**os.environ, "REUSE_SLURM_DIR": str(STATE), **(env or {})})
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    if shutil.which("slurmctld") is None:
+        if os.geteuid() != 0 or shutil.which("apt-get") is None:
+            pytest.skip("SLURM daemons cannot be started: slurm-wlm is not installed and installing it needs "
+                        "root and apt-get (run `workflow/slurm/local_cluster.sh install`)")
+        proc = _run("install")
+        if proc.returncode != 0:
+            pytest.skip(f"SLURM daemons cannot be started: apt-get install slurm-wlm munge failed: "
+                        f"{proc.stderr.strip()[-300:]}")
+    conf = STATE / "slurm.conf"
+    already = conf.exists() and subprocess.run(["sinfo", "-h"], capture_output=True,
+                                               env={**os.environ, "SLURM_CONF": str(conf)}).returncode == 0
+    proc = _run("start")
+    if proc.returncode != 0:
+        pytest.skip(f"SLURM daemons cannot be started here: {(proc.stderr or proc.stdout).strip()[-400:]}")
+    yield conf
+    if not already:
+        _run("stop")
+
+
+def _shim(tmp_path):
+    """squeue and sacct wrappers that log each call, to see which one Snakemake polls."""
+    shim = tmp_path / "shim"
+    shim.mkdir()
+    for tool in ("squeue", "sacct"):
+        real = shutil.which(tool)
+        path = shim / tool
+        path.write_text(f"#!/bin/sh\necho \"$@\" >> {shim}/{tool}.calls\nexec {real} \"$@\"\n")
+        path.chmod(path.stat().st_mode | stat.S_IEXEC)
+    return shim
+
+
+@pytest.mark.slow
+def test_slurm_run_matches_local_run(cluster, tmp_path):
+    local = make_workdir(tmp_path / "local", MICRO)
+    snakemake(local, "all")
+
+    shim = _shim(tmp_path)
+    remote = make_workdir(tmp_path / "slurm", MICRO)
+    start = time.monotonic()
+    proc = _snakemake_slurm(remote, {"SLURM_CONF": str(cluster), "PATH": f"{shim}:{os.environ['PATH']}"})
+    elapsed = time.monotonic() - start
+    log = proc.stdout + proc.stderr
+
+    submitted = log.count("has been submitted with SLURM jobid")
+    assert 0 < submitted < 15, log[-3000:]  # 15 jobs, grouped into fewer submissions
+    assert "Group job explore" in log and "Group job evaluate" in log
+    # squeue is the status command: every job-status query (by the run's name) went to squeue
+    squeue_calls = (shim / "squeue.calls").read_text().splitlines()
+    assert any("--name" in c and "--states=all" in c for c in squeue_calls)
+    sacct = shim / "sacct.calls"
+    assert not any("--name" in c for c in (sacct.read_text().splitlines() if sacct.exists() else []))
+    print(f"slurm run: {elapsed:.0f} s, {submitted} submissions")
+
+    a, b = outputs(local), outputs(remote)
+    assert sorted(a) == sorted(b) and len(a) == 7  # runs, bins, evaluations, Fig. 4's episode
+    for name in a:
+        ta, ma = parquet_content(a[name])
+        tb, mb = parquet_content(b[name])
+        assert ta.equals(tb), name
+        # the same params, seeds and input paths (input hashes differ through created_utc only)
+        assert sorted(ma.pop("inputs", {})) == sorted(mb.pop("inputs", {})), name
+        assert ma == mb, name
+    for name in ("claims.json", "fig4/command.json", "fig4/effect.json"):
+        ja, jb = (json.loads((d / "data/plots" / name).read_text()) for d in (local, remote))
+        assert sorted(ja.pop("inputs", {})) == sorted(jb.pop("inputs", {})) and ja == jb, name
+    for png in ("fig4_reused_command", "fig5_error", "fig6_robustness", "fig7_end_positions", "coverage"):
+        assert (local / f"data/plots/{png}.png").read_bytes() == (remote / f"data/plots/{png}.png").read_bytes()
+
+
+def _snakemake_slurm(workdir, env):
+    """`snakemake all` with the slurm profile (status checks from 2 s for a short test)."""
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(workdir), "all",
+           "--workflow-profile", str(REPO / "workflow/profiles/slurm"), "--slurm-no-account",
+           "--slurm-init-seconds-before-status-checks", "2", "--configfile", *configfiles(workdir)]
+    proc = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, timeout=1200,
+                          env={**os.environ, **env})
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-5000:]
+    return proc

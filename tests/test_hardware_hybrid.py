@@ -5,6 +5,7 @@ Most interactions use a 5x faster DMP (2 s trajectories) with commands scaled to
 speeds in the servos' range; one CLI run plays a full 10 s trajectory."""
 
 import json
+import signal
 import subprocess
 import sys
 import threading
@@ -283,27 +284,63 @@ def test_replay_cli_and_its_errors(task, commands, tmp_path):
         replay_run(tmp_path / "missing.parquet", task, out)
 
 
-def test_explore_cli_on_the_emulated_bus(tmp_path):
-    """`reuse emulate-bus` in one process, `reuse explore --backend hardware --port` in another:
-    one full 10 s interaction, a run file the workflow reads, with marker paths."""
-    bus = subprocess.Popen([sys.executable, "-m", "reuse", "emulate-bus", "--duration", "120"],
+def bus_torques(port):
+    """Torque enable of every servo, read over the bus with the stock SDK."""
+    import dynamixel_sdk.port_handler as sdk_port
+    from dynamixel_sdk import PacketHandler, PortHandler
+
+    sdk_port.LATENCY_TIMER, old = 250, sdk_port.LATENCY_TIMER  # widened (tests only)
+    try:
+        p = PortHandler(port)
+        p.openPort()
+        ph = PacketHandler(1.0)
+        values = [ph.read1ByteTxRx(p, i, 24)[0] for i in range(1, 7)]
+        p.closePort()
+        return values
+    finally:
+        sdk_port.LATENCY_TIMER = old
+
+
+def test_explore_cli_on_the_emulated_bus_interrupted_and_resumed(tmp_path):
+    """`reuse emulate-bus` in one process, `reuse explore --backend hardware --port` in another.
+    Ctrl-C after the first interaction: the torque goes off and nothing is lost; `--resume`
+    finishes the run without playing the first interaction again (full 10 s trajectories)."""
+    bus = subprocess.Popen([sys.executable, "-m", "reuse", "emulate-bus", "--duration", "200"],
                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
         port = bus.stdout.readline().strip()
         hw = tmp_path / "hardware.yaml"
         hw.write_text(f"bus: {{packet_timeout_ms: {TIMEOUT_MS}}}\n")  # widened for the test only
         out = tmp_path / "runs" / "explore.parquet"
+        cmd = [sys.executable, "-m", "reuse", "explore", "--task", "cube45", "--seed", "4", "--n", "2",
+               "--backend", "hardware", "--port", port, "--hardware-config", str(hw), "--out", str(out)]
+        journal = out.with_name(out.name + ".hardware")  # where the explore CLI puts the hardware journal
+        first = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 120
+        while not list(journal.glob(f"{PREFIX}*.npz")):
+            assert first.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        time.sleep(1.0)  # well into the second trajectory
+        first.send_signal(signal.SIGINT)
+        assert first.wait(timeout=60) == 130
+        assert bus_torques(port) == [0] * 6
+        assert not out.exists()
         start = time.monotonic()
-        proc = subprocess.run([sys.executable, "-m", "reuse", "explore", "--task", "cube45", "--seed", "4",
-                               "--n", "1", "--backend", "hardware", "--port", port, "--hardware-config", str(hw),
-                               "--out", str(out)], capture_output=True, text=True, timeout=300)
+        proc = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
         assert proc.returncode == 0, proc.stderr
-        assert time.monotonic() - start > 10.0  # the trajectory really played in real time
+        assert 10.0 < time.monotonic() - start < 60.0  # one trajectory played, not two
     finally:
         bus.terminate()
         bus.wait(timeout=10)
+    records = []
+    for f in sorted(journal.glob(f"{PREFIX}*.npz")):
+        with np.load(f) as z:
+            records.append((json.loads(str(z["record"]))["status"], z["effect"] if "effect" in z.files else None))
+    assert [r[0] for r in records] == ["ok", "interrupted", "ok"]
     run = read_run(out)
-    assert run.meta["backend"] == "hardware" and run.n == 1
+    assert run.meta["backend"] == "hardware" and run.n == 2
+    np.testing.assert_array_equal(run.columns["effects"][0], records[0][1])
+    np.testing.assert_array_equal(run.columns["effects"][1], records[2][1])
     step = read_steps(out)[0]
     assert len(step.marker["time_s"]) == 1001 and step.marker["time_s"][-1] == pytest.approx(10.0)
     assert run.meta["environment"]["hardware"]["port"] == port

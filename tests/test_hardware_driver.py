@@ -121,6 +121,7 @@ def test_torque_off_after_each_trajectory_when_configured(emulator, config):
         assert not any(torques(emulator))
 
 
+@pytest.mark.slow
 def test_ten_second_dmp_trajectory_is_tracked_within_the_stated_tolerance(emulator, driver, rng):
     """The stated tracking tolerance on the emulator: RMS <= 1.5 deg and 95 % of cycles within
     3 deg of the command (lag of a first-order servo at up to ~90 deg/s); measured ~0.75 / 1.5."""

@@ -301,6 +301,7 @@ def bus_torques(port):
         sdk_port.LATENCY_TIMER = old
 
 
+@pytest.mark.slow
 def test_explore_cli_on_the_emulated_bus_interrupted_and_resumed(tmp_path):
     """`reuse emulate-bus` in one process, `reuse explore --backend hardware --port` in another.
     Ctrl-C after the first interaction: the torque goes off and nothing is lost; `--resume`

@@ -13,6 +13,7 @@ from reuse import arm, dmp
 from reuse.hardware import control_table as ct
 from reuse.hardware.config import load_config, validate
 from reuse.hardware.driver import ArmDriver, BusError, HardwareError, ServoError, speed_profile
+from reuse.errors import ReuseError
 from reuse.hardware.emulator import BusEmulator, Fault, ServoBus
 
 TEST_TIMEOUT_MS = 500.0
@@ -111,6 +112,16 @@ def test_play_logs_every_cycle_and_holds_then_releases_torque(emulator, config):
     assert np.all(np.diff(log.read_time_s, axis=1) > 0)              # one servo after the other
     assert log.retries == 0
     np.testing.assert_array_equal(log.commanded_ticks, config.joint_map.to_ticks(log.commanded_deg))
+
+
+def test_a_trajectory_on_another_grid_is_played_at_the_control_rate(emulator, driver):
+    t = np.linspace(0.0, 0.6, 13)  # 20 Hz samples
+    q = np.outer(t, np.ones(6)) * 10.0
+    log = driver.play(t, q)
+    assert len(log.time_s) + log.skipped == 61  # 0.6 s at 100 Hz
+    np.testing.assert_allclose(log.commanded_deg, np.outer(log.time_s, np.ones(6)) * 10.0, atol=1e-9)
+    with pytest.raises(ReuseError, match="expected increasing times"):
+        driver.play(t[::-1], q)
 
 
 def test_torque_off_after_each_trajectory_when_configured(emulator, config):

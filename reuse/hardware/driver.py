@@ -354,13 +354,20 @@ class ArmDriver:
     def play(self, time_s: np.ndarray, q_deg: np.ndarray) -> JointLog:
         """Play (T, 6) joint commands (degrees) sampled at the control rate; returns the log.
 
-        The commands are clamped to the soft limits, then checked for self-collision (what is
-        played is what is checked); the arm first ramps slowly to the first sample if it is
+        A trajectory sampled on another grid is first interpolated linearly onto the control
+        rate. The commands are clamped to the soft limits, then checked for self-collision (what
+        is played is what is checked); the arm first ramps slowly to the first sample if it is
         elsewhere.
         """
         q_deg = np.asarray(q_deg, dtype=float)
-        if q_deg.ndim != 2 or q_deg.shape[1] != len(self.ids):
-            raise ReuseError(f"joint trajectory has shape {q_deg.shape}, expected (T, {len(self.ids)})")
+        time_s = np.asarray(time_s, dtype=float)
+        if q_deg.ndim != 2 or q_deg.shape[1] != len(self.ids) or time_s.shape != q_deg.shape[:1] \
+                or len(time_s) < 1 or not np.all(np.isfinite(q_deg)) or np.any(np.diff(time_s) <= 0):
+            raise ReuseError(f"joint trajectory has shapes {time_s.shape} / {q_deg.shape}, expected increasing "
+                             f"times (T,) and finite angles (T, {len(self.ids)})")
+        grid = time_s[0] + np.arange(int(np.floor((time_s[-1] - time_s[0]) * self.rate_hz + 1e-9)) + 1) / self.rate_hz
+        if grid.shape != time_s.shape or not np.allclose(grid, time_s, atol=1e-9):
+            q_deg = np.stack([np.interp(grid, time_s, q_deg[:, j]) for j in range(q_deg.shape[1])], axis=1)
         q, clamped = self.clamp(q_deg)
         q, truncation = truncate_self_collisions(q, rate_hz=self.rate_hz)
         before = dict(self.stats)

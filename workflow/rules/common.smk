@@ -63,7 +63,8 @@ def _key(path):
 
 
 def config_error(key, message):
-    return WorkflowError(f"config error: key '{key}': {message}")
+    """One line naming the key, and exit status 1, before any job (SystemExit: no traceback)."""
+    return SystemExit(f"config error: key '{key}': {message}")
 
 
 def validate_config(cfg):
@@ -189,7 +190,7 @@ def task_json(name, spec):
             {"name": name, **fields}, source=f"config tasks.{name}"
         ).to_json()
     except ReuseError as exc:
-        raise WorkflowError(f"config error: {exc}") from None
+        raise SystemExit(f"config error: {exc}") from None
 
 
 def pair_label(pair):

@@ -207,6 +207,17 @@ def test_servo_error_bits_stop_the_arm_naming_servo_and_bit(emulator, driver, ki
     assert not any(torques(emulator))
 
 
+def test_angle_limit_error_bit_stops_the_arm(emulator, driver):
+    """If a servo's own limits are narrower than the soft limits (someone changed its EEPROM),
+    its angle limit error bit stops the arm."""
+    servo = emulator.bus.servo(5)
+    with emulator.lock:
+        servo.table[ct.CCW_ANGLE_LIMIT:ct.CCW_ANGLE_LIMIT + 2] = (530).to_bytes(2, "little")
+    with pytest.raises(ServoError, match=r"servo 5 \(joint 5\) reported angle limit error"):
+        driver.play(*sweep(0.5, amplitude=20.0))
+    assert not any(torques(emulator))
+
+
 def test_following_error_stops_a_blocked_arm(emulator, config):
     slow = emulator.bus.servo(2)
     slow.model = dataclasses.replace(slow.model, no_load_rpm=1.0)  # barely moves: as if blocked

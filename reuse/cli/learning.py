@@ -189,8 +189,10 @@ def _environment(args, task):
         # the hybrid backend's own per-interaction journal (arm logs, captures) beside the output,
         # one folder per run so that runs sharing an output folder never mix
         out = Path(args.out).resolve()
+        # a fresh run archives an old journal instead of answering from it; --resume reuses it
         return make_hybrid_environment(task, args.hardware_config, port=args.port,
-                                       journal_dir=str(out.with_name(out.name + ".hardware")))
+                                       journal_dir=str(out.with_name(out.name + ".hardware")),
+                                       resume=bool(getattr(args, "resume", False)))
     if args.port is not None:
         raise ConfigError("--port is only used with --backend hardware")
     from ..environment import SimEnvironment

@@ -73,10 +73,22 @@ def test_all_figures_png_svg_and_sidecar(tiny):
         assert b"<svg" in svg.read_bytes()[:2000]
         side = json.loads((tiny / f"data/plots/{name}.provenance.json").read_text())
         assert side["inputs"] and side["config_hash"] and side["code_version"]
+    # Fig. 4 executes the reused command again: a deterministic scene gives the recorded effect
+    command = json.loads((tiny / "data/plots/fig4/command.json").read_text())
+    effect = json.loads((tiny / "data/plots/fig4/effect.json").read_text())
+    assert [effect["dx"], effect["dy"], effect["saliency"]] == command["recorded_effect"]
+    assert command["strategy"] == "reuse" and command["inputs"] == {"data/reuse/ball-cube/rep0.parquet":
+                                                                    side_sha(tiny, "data/reuse/ball-cube/rep0.parquet")}
     claims = (tiny / "data/plots/claims.md").read_text()
     assert "salient / total" in claims and "cube \u2192 ball" in claims
     # every run's log is kept and quiet about problems
     assert not list(tiny.glob("data/**/*.tmp"))
+
+
+def side_sha(wd, path):
+    from reuse.runfiles import sha256_file
+
+    return sha256_file(wd / path)
 
 
 def test_unchanged_rerun_does_nothing(tiny):

@@ -47,17 +47,17 @@ def test_sweep_expands_into_paramspace_paths(tmp_path):
 
 @pytest.mark.slow
 def test_tiny_sweep_summary(tmp_path):
-    wd = make_workdir(tmp_path)
+    # two values of one parameter, one seed: 9 jobs (the figure's seed spread is in test_plots)
+    wd = make_workdir(tmp_path, {"sweep": {"p_transfer": [0.5, 1.0], "k_boot": [10], "grid": [10]}})
     snakemake(wd, "sweep")
     rows = list(csv.DictReader(open(wd / "data/sweep/plots/sweep_summary.csv")))
-    assert sorted((r["p_transfer"], r["k_boot"], r["grid"]) for r in rows) == [
-        ("0.5", "10", "10"), ("0.5", "20", "10"), ("1", "10", "10"), ("1", "20", "10")]
+    assert sorted((r["p_transfer"], r["k_boot"], r["grid"]) for r in rows) == [("0.5", "10", "10"), ("1", "10", "10")]
     for r in rows:
         assert float(r["advantage_mm"]) == pytest.approx(float(r["early_error_without_mm"]) -
                                                          float(r["early_error_with_mm"]), abs=1e-3)
     side = json.loads((wd / "data/sweep/plots/sweep_summary.provenance.json").read_text())
-    assert len(side["inputs"]) == 4 + 2  # reuse evaluations + baselines
+    assert len(side["inputs"]) == 2 + 1  # reuse evaluations + the baseline
     check = subprocess.run([sys.executable, "-m", "reuse", "provenance", "data/sweep/plots/sweep_summary.png"],
                            cwd=wd, capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(REPO)})
     assert check.returncode == 0, check.stderr
-    assert "k_boot~20/grid~10" in check.stdout
+    assert "p_transfer~1.0/k_boot~10/grid~10" in check.stdout

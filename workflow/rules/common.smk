@@ -29,7 +29,8 @@ os.environ.update(
             [str(REPO)]
             + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
         ),
-        # One BLAS thread per job: -j sets the parallelism, and results do not depend on it.
+        # One BLAS thread per job: -j sets the parallelism, and a fixed thread count keeps
+        # floating-point sums, so results, identical from one machine to the next.
         **{
             var: os.environ.get(var, "1")
             for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")

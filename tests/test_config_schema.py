@@ -106,3 +106,19 @@ def test_defaults_fill_in_missing_sections(tmp_path):
     (wd / "config/config.yaml").write_text(text[:start] + text[end:])
     proc = snakemake(wd, "-n", "-p", "data/explore/cube/rep0.parquet")
     assert "--inverse-maxiter 500 --inverse-ftol 1e-05 --inverse-gtol 0.001" in proc.stdout
+
+
+def test_task_defaults_match_the_task_model():
+    """The schema's task defaults are reuse.task.Task's, so the workflow's tasks and the CLI's agree."""
+    import dataclasses
+
+    from reuse.task import Physics, Task
+
+    task_schema = SCHEMA["properties"]["tasks"]["additionalProperties"]["properties"]
+    assert {f.name for f in dataclasses.fields(Task)} - {"name"} <= set(task_schema)  # every key configurable
+    for f in dataclasses.fields(Task):
+        if f.name in task_schema and "default" in task_schema[f.name] and f.name != "physics":
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+            assert task_schema[f.name]["default"] == (list(default) if isinstance(default, tuple) else default), f.name
+    for f in dataclasses.fields(Physics):
+        assert task_schema["physics"]["properties"][f.name]["default"] == f.default, f.name

@@ -162,17 +162,18 @@ def reused_command(traj: pd.DataFrame, meta: dict, title: str, style: Style = St
 def sweep_summary(advantage: pd.DataFrame, params=("p_transfer", "k_boot", "grid"), style: Style = Style(),
                   window=(100, 300)):
     """Early-error advantage (no reuse - reuse, mm) versus each swept parameter, one dot per seed
-    and combination of the other parameters, with the median and IQR per value."""
+    and combination of the other parameters, with the median and inter-quartile range per value."""
     import seaborn as sns
 
     style.apply()
     fig, axes = _grid(len(params), ncols=len(params), size=(3.4, 3.2))
     hue = "pair" if advantage["pair"].nunique() > 1 else None
     for ax, p in zip(axes, params):
-        sns.boxplot(data=advantage, x=p, y="advantage_mm", hue=hue, ax=ax, color="0.85", showfliers=False,
-                    whis=(25, 75))
-        sns.stripplot(data=advantage, x=p, y="advantage_mm", hue=hue, ax=ax, size=3, alpha=0.6,
+        sns.stripplot(data=advantage, x=p, y="advantage_mm", hue=hue, ax=ax, size=3, alpha=0.5,
                       dodge=hue is not None, legend=False)
+        sns.pointplot(data=advantage, x=p, y="advantage_mm", hue=hue, ax=ax, estimator="median",
+                      errorbar=("pi", 50), color="k", markers="D", linestyles="none", dodge=0.4 if hue else False,
+                      legend=hue is not None)
         ax.axhline(0, color="k", lw=0.8)
         ax.set_title(f"versus {p}")
         ax.set_xlabel({"p_transfer": "p_transfer", "k_boot": "K_boot (interactions)",

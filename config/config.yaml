@@ -25,6 +25,8 @@ tasks:
     size_mm: 25.0
     position_mm: [245.0, 0.0]
     mass_kg: 0.05
+    physics:
+      rolling_friction: 0.001  # a ball rolls, but not forever (as in config/tasks.yaml)
   cube2:
     shape: cube
     size_mm: 25.0

@@ -12,8 +12,11 @@ defaults: &defaults
     rolling_friction: 0.0001
     spinning_friction: 0.0001
     restitution: 0.0
-    sleep_threshold: 0.001              # m/s; a sleeping object is an exact fixed point
+    sleep_threshold: 0.001              # m/s, Bullet's own sleeping
     solver_iterations: 50
+    rest_speed_mm_s: 1.0                # the rest rule: slower than this ...
+    rest_spin_rad_s: 0.05               # ... and this ...
+    rest_time_s: 0.1                    # ... for this long, marker away: the object sleeps
 ball_physics: &ball_physics
   time_step_s: 0.004166666666666667
   lateral_friction: 0.5
@@ -22,6 +25,9 @@ ball_physics: &ball_physics
   restitution: 0.0
   sleep_threshold: 0.001
   solver_iterations: 50
+  rest_speed_mm_s: 1.0
+  rest_spin_rad_s: 0.05
+  rest_time_s: 0.1
 tasks:
   cube:   {<<: *defaults, shape: cube, size_mm: 25.0, position_mm: [245.0, 0.0]}
   ball:   {<<: *defaults, shape: ball, size_mm: 25.0, position_mm: [245.0, 0.0], physics: *ball_physics}

@@ -1,8 +1,9 @@
 """The interaction scene (SPEC section 4): pybullet DIRECT, only the marker touches the object.
 
 SI units inside pybullet, mm at the interface. The object sleeps at rest (a sleeping rigid body
-is not integrated): at the start, and again once it has been slower than REST_SPEED_MM_S for
-REST_TIME_S with the marker out of reach (the rest rule, part of the scene model in every mode).
+is not integrated): at the start, and again once it has been slower than physics.rest_speed_mm_s
+for physics.rest_time_s with the marker out of reach (the rest rule, part of the scene model in
+every mode).
 The marker wakes it when it comes within touching range. An object that is never touched has
 not moved, so its effect is exactly the null effect: the prefilter, which skips physics when the
 marker never comes within reach, is exact; so is the early stop, which skips the steps where the
@@ -27,10 +28,6 @@ OBJECT_GROUP, MARKER_GROUP, STATIC_GROUP = 0b001, 0b010, 0b100
 REACH_MARGIN_MM = 30.0
 WALL_THICKNESS_MM = 20.0
 WAKE_MARGIN_MM = 2.0
-# The object is put to sleep once slower than this for REST_TIME_S with the marker out of reach.
-REST_SPEED_MM_S = 1.0
-REST_SPIN_RAD_S = 0.05
-REST_TIME_S = 0.1
 SETTLE_TIME_S = 1.0
 PARKED_MM = (0.0, 0.0, -10000.0)  # far below the table, out of every body's reach
 PARKED = tuple(v * MM for v in PARKED_MM)
@@ -212,9 +209,10 @@ class Scene:
         reset_pose, reset_vel, step = pb.resetBasePositionAndOrientation, pb.resetBaseVelocity, pb.stepSimulation
         get_vel, get_pose, contacts = pb.getBaseVelocity, pb.getBasePositionAndOrientation, pb.getContactPoints
         wake_up = pb.ACTIVATION_STATE_WAKE_UP
-        rest_v2 = (REST_SPEED_MM_S * MM) ** 2
-        rest_w2 = REST_SPIN_RAD_S ** 2
-        rest_steps = max(1, int(round(REST_TIME_S / dt)))
+        ph = self.task.physics
+        rest_v2 = (ph.rest_speed_mm_s * MM) ** 2
+        rest_w2 = ph.rest_spin_rad_s ** 2
+        rest_steps = max(1, int(round(ph.rest_time_s / dt)))
         identity = (0.0, 0.0, 0.0, 1.0)
         trace = np.empty((n_steps + 1, 3)) if record else None
         quats = np.empty((n_steps + 1, 4)) if record else None

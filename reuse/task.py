@@ -28,6 +28,11 @@ class Physics:
     restitution: float = 0.0
     sleep_threshold: float = 1e-3
     solver_iterations: int = 50
+    # The rest rule: slower than these for rest_time_s with the marker out of reach, the
+    # object sleeps (and the early stop may skip its steps).
+    rest_speed_mm_s: float = 1.0
+    rest_spin_rad_s: float = 0.05
+    rest_time_s: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -106,7 +111,8 @@ def _xy(value, what) -> tuple[float, float]:
 _PHYSICS_RANGES = {"time_step_s": (1e-4, 0.05), "lateral_friction": (0.0, 10.0),
                    "rolling_friction": (0.0, 1.0), "spinning_friction": (0.0, 1.0),
                    "restitution": (0.0, 1.0), "sleep_threshold": (0.0, 1.0),
-                   "solver_iterations": (1, 1000)}
+                   "solver_iterations": (1, 1000), "rest_speed_mm_s": (0.0, 1000.0),
+                   "rest_spin_rad_s": (0.0, 100.0), "rest_time_s": (0.0, 10.0)}
 
 
 def _physics(data, where) -> Physics:

@@ -122,3 +122,18 @@ def test_task_defaults_match_the_task_model():
             assert task_schema[f.name]["default"] == (list(default) if isinstance(default, tuple) else default), f.name
     for f in dataclasses.fields(Physics):
         assert task_schema["physics"]["properties"][f.name]["default"] == f.default, f.name
+
+
+@pytest.mark.parametrize("name", ["cube", "ball", "cube2"])
+def test_workflow_tasks_are_the_cli_tasks(tmp_path, name):
+    """The task the workflow passes to `--task` equals `--task NAME` from config/tasks.yaml."""
+    import json
+    import shlex
+
+    from reuse.task import load_tasks
+
+    proc = snakemake(make_workdir(tmp_path), "-n", "-p", f"data/explore/{name}/rep0.parquet")
+    line = next(ln for ln in proc.stdout.splitlines() if " explore " in ln and "--task" in ln)
+    args = shlex.split(line[line.index("reuse"):])
+    task = json.loads(args[args.index("--task") + 1])
+    assert task == load_tasks()[name].to_dict()

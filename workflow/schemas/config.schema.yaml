@@ -176,13 +176,31 @@ properties:
               minimum: 0
               maximum: 1
               default: 0.001
-              description: Speed below which the object counts as at rest, m/s.
+              description: Bullet's own sleeping threshold (speed), m/s.
             solver_iterations:
               type: integer
               minimum: 1
               maximum: 1000
               default: 50
               description: Constraint solver iterations per step.
+            rest_speed_mm_s:
+              type: number
+              minimum: 0
+              maximum: 1000
+              default: 1.0
+              description: Rest rule, speed below which the object is at rest, mm/s.
+            rest_spin_rad_s:
+              type: number
+              minimum: 0
+              maximum: 100
+              default: 0.05
+              description: Rest rule, angular speed below which the object is at rest, rad/s.
+            rest_time_s:
+              type: number
+              minimum: 0
+              maximum: 10
+              default: 0.1
+              description: Rest rule, time at rest (marker out of reach) before the object sleeps, s.
         backend:
           enum: [sim, hardware]
           default: sim

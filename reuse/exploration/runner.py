@@ -29,9 +29,14 @@ def _plain(x):
 
 
 def run_to_file(kind: str, env, params: ExplorationParams, seed: int, out, *, bins=None, inputs=(),
-                resume: bool = False, progress: bool | None = None, fsync: bool = True,
+                resume: bool = False, progress: bool | None = None, fsync: bool | None = None,
                 extra_meta: dict | None = None) -> Path:
-    """Run ``kind`` ("explore" or "reuse") on ``env`` and write the run file ``out``."""
+    """Run ``kind`` ("explore" or "reuse") on ``env`` and write the run file ``out``.
+
+    Journal lines are always flushed, so a killed process loses nothing; fsync (default: on
+    hardware only) also survives a power cut, which a simulated run can simply redo."""
+    if fsync is None:
+        fsync = env.backend == "hardware"
     if kind not in ("explore", "reuse"):
         raise ValueError(kind)
     if (kind == "reuse") != (bins is not None):

@@ -13,7 +13,6 @@ sidecar also stores its own relative path, so the root is found again if the tre
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
 import json
 import platform
 import sys
@@ -22,6 +21,7 @@ from importlib import metadata as _metadata
 from pathlib import Path
 
 from .atomic import atomic_path
+from .runfiles import sha256_file
 from .errors import ReuseError
 
 SCHEMA = "provenance"
@@ -39,14 +39,6 @@ def sidecar_path(figure) -> Path:
     """data/plots/fig5.png -> data/plots/fig5.provenance.json (shared by the PNG and the SVG)."""
     figure = Path(figure)
     return figure.with_name(figure.stem + SUFFIX)
-
-
-def sha256_file(path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def package_versions() -> dict:

@@ -14,10 +14,10 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from . import __version__
 from .atomic import atomic_path
 from .environment import TRAJECTORY_COLUMNS, Recording
 from .errors import RunFileError
+from .runfiles import code_version
 
 SCHEMA = "trajectory"
 SCHEMA_VERSION = 1
@@ -30,7 +30,7 @@ def write_trajectory(recording: Recording, path, task=None, command=None, trunca
             "task": task.to_dict() if task is not None else None,
             "command": None if command is None else [float(v) for v in command],
             "truncated": bool(truncated), "first_contact_time_s": recording.first_contact_time_s,
-            "code_version": __version__, **(extra or {})}
+            "code_version": code_version(), **(extra or {})}
     table = table.replace_schema_metadata({b"reuse": json.dumps(meta).encode()})
     with atomic_path(path, suffix=".parquet") as tmp:
         pq.write_table(table, tmp)

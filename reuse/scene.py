@@ -150,10 +150,14 @@ class Scene:
         ts = time_s[0] + np.arange(n) * dt
         return np.stack([np.interp(ts, time_s, marker_mm[:, k]) for k in range(3)], axis=1)
 
+    def _near(self, path: np.ndarray, obj: np.ndarray) -> np.ndarray:
+        """Per point of `path`: is the marker within reach of an object resting at `obj`?"""
+        return np.sum((path - obj) ** 2, axis=1) < self.reach_mm ** 2
+
     def can_touch(self, time_s, marker_mm) -> bool:
         """The prefilter: does the marker ever come within reach of the resting object?"""
         path = self.physics_path(np.asarray(time_s, float), np.asarray(marker_mm, float))
-        return bool((np.sum((path - self.start_mm) ** 2, axis=1) < self.reach_mm ** 2).any())
+        return bool(self._near(path[1:], self.start_mm).any())
 
     def _surely_out_of_reach(self, marker_mm) -> bool:
         """Cheap bound on the raw samples: every interpolated point lies within half a sample
@@ -187,15 +191,16 @@ class Scene:
         n_steps = path.shape[0] - 1
         obj = self.start_mm.copy()
         reach2 = self.reach_mm ** 2
-        near = np.sum((path[1:] - obj) ** 2, axis=1) < reach2
-        step_mm = np.sqrt(np.sum(np.diff(path, axis=0) ** 2, axis=1))
+        near = self._near(path[1:], obj)
+        steps = np.diff(path, axis=0)
+        step_mm = np.sqrt(np.sum(steps ** 2, axis=1))
         # Wake only when a touch is possible within one step: a woken, untouched object would
         # otherwise pick up solver drift.
         wake2 = (self.touch_mm + step_mm.max(initial=0.0) + WAKE_MARGIN_MM) ** 2
         if prefilter and not near.any():
             return self._null_result(len(time_s), record)
 
-        c, marker, body = self.client, self.marker, self.object
+        c = self.client
         dt = self.task.physics.time_step_s
         pb.removeBody(self.object, physicsClientId=c)
         pb.removeBody(self.marker, physicsClientId=c)
@@ -204,7 +209,7 @@ class Scene:
         # Plain Python floats in the loop: numpy scalar arithmetic costs more than the physics.
         # Flat lists: nested tolist() of 2400 rows costs more than the stepping it serves.
         targets = (path[1:] * MM).ravel().tolist()
-        velocity = (np.diff(path, axis=0) * (MM / dt)).ravel().tolist()
+        velocity = (steps * (MM / dt)).ravel().tolist()
         ahead = path[1:].ravel().tolist()
         reset_pose, reset_vel, step = pb.resetBasePositionAndOrientation, pb.resetBaseVelocity, pb.stepSimulation
         get_vel, get_pose, contacts = pb.getBaseVelocity, pb.getBasePositionAndOrientation, pb.getContactPoints
@@ -270,7 +275,7 @@ class Scene:
                 if still >= rest_steps:  # the rest rule: slow, marker away -> the object sleeps
                     self._sleep()
                     resting = True
-                    near = np.sum((path[1:] - obj) ** 2, axis=1) < reach2
+                    near = self._near(path[1:], obj)
             if record:
                 trace[i + 1], quats[i + 1] = obj, quat
             last = i + 1

@@ -1,4 +1,4 @@
-# The paper's simulation experiments (SPEC section 6): EXPLORE -> TRANSFER bins -> REUSE ->
+# The paper's simulation experiments (docs/method.md section 6): EXPLORE -> TRANSFER bins -> REUSE ->
 # nearest-neighbour evaluation -> figures. `snakemake -j2 all`; see docs/workflow.md.
 
 from snakemake.utils import min_version

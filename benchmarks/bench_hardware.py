@@ -1,4 +1,4 @@
-"""Hardware-path timings (issue 5), each beside its baseline measured in the same run.
+"""Hardware-path timings, each beside its baseline measured in the same run.
 
     python benchmarks/bench_hardware.py [--trajectories 2] [--replays 30]
 

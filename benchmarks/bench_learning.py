@@ -1,4 +1,4 @@
-"""Learning timings and results (issue 3), each beside its baseline measured in the same run.
+"""Learning timings and results, each beside its baseline measured in the same run.
 
     python benchmarks/bench_learning.py [--stages inverse,reuse,error] [--seeds 10] [--quick]
 

@@ -1,4 +1,4 @@
-"""Workflow timings and the paper's claims as measured (issue 4's performance section).
+"""Workflow timings and the paper's claims as measured.
 
     python benchmarks/bench_workflow.py              # full default `snakemake -j2 all` (slow)
     python benchmarks/bench_workflow.py --tiny       # the tiny config, to check the script

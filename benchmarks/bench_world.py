@@ -1,4 +1,4 @@
-"""Simulated world timings (issue 2), each beside its baseline measured in the same run.
+"""Simulated world timings, each beside its baseline measured in the same run.
 
     python benchmarks/bench_world.py [--n-contact 10000] [--quick]
 

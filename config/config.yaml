@@ -1,8 +1,8 @@
-# The paper's simulation experiments (SPEC sections 1, 5 and 6). Every key is described in
+# The paper's simulation experiments (docs/method.md sections 1, 5 and 6). Every key is described in
 # config/README.md and typed, defaulted and range-checked by workflow/schemas/config.schema.yaml
 # when the workflow loads. Change one value and `snakemake -j2 all` reruns only what it touches.
 
-# Interactions per run (the budget n of SPEC section 1).
+# Interactions per run (the budget n of docs/method.md section 1).
 n: 1000
 # Repetitions of every exploration and every reuse run.
 repetitions: 10
@@ -11,7 +11,7 @@ seeds:
   explore: 0
   reuse: 1000
 
-# Tasks: the object of each scene (SPEC section 4). Any key of reuse.task.Task may be given
+# Tasks: the object of each scene (docs/method.md section 4). Any key of reuse.task.Task may be given
 # (table_z_mm, arena_mm, marker_diameter_mm, physics, ...); the others keep the Task defaults.
 # `backend: hardware` + `runs_dir` makes recorded run files the task's explorations.
 tasks:
@@ -33,7 +33,7 @@ tasks:
     position_mm: [245.0, -100.0]
     mass_kg: 0.05
 
-# Source -> target pairs (SPEC section 6). The "without reuse" curve of a target is EXPLORE on it.
+# Source -> target pairs (docs/method.md section 6). The "without reuse" curve of a target is EXPLORE on it.
 pairs:
   - {source: cube, target: ball}
   - {source: ball, target: cube}
@@ -41,7 +41,7 @@ pairs:
   - {source: cube, target: cube}
   - {source: ball, target: ball}
 
-# EXPLORE (SPEC section 1, paper values).
+# EXPLORE (docs/method.md section 1, paper values).
 explore:
   k_boot: 300
   p_goal: 0.9
@@ -56,7 +56,7 @@ grid:
   cells: 20
   saliency_cells: 2
 
-# Learner (SPEC section 5): LWLR forward model and L-BFGS-B inverse, original setup.
+# Learner (docs/method.md section 5): LWLR forward model and L-BFGS-B inverse, original setup.
 learner:
   lwlr_k: null            # null: 2 d_M + 1 = 53
   inverse_maxiter: 500
@@ -65,7 +65,7 @@ learner:
   inverse_gradient: analytic
   inverse_objective: squared
 
-# Nearest-neighbour evaluation (SPEC section 5).
+# Nearest-neighbour evaluation (docs/method.md section 5).
 evaluation:
   n_goals: 150
   test_seed: null         # null: derived from the task name (same goals for every run of a task)

@@ -1,4 +1,4 @@
-# Hardware path (issue 5): the RX arm on a Dynamixel Protocol 1.0 bus, the marker capture and
+# Hardware path: the RX arm on a Dynamixel Protocol 1.0 bus, the marker capture and
 # the per-interaction journal. Validated by reuse.hardware.config (unknown keys are errors);
 # every key is explained in docs/hardware.md. `--port` on the command line overrides bus.port.
 bus:

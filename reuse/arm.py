@@ -1,4 +1,4 @@
-"""The 6-joint "stem" arm: DH forward kinematics and box self-collision (SPEC section 3).
+"""The 6-joint "stem" arm: DH forward kinematics and box self-collision (docs/method.md section 3).
 
 Everything is vectorised over samples. Each DH row (d, theta, r, alpha) is composed as
 TransZ(d) RotZ(theta) TransX(r) RotX(alpha). The link geometry is one box per non-zero
@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# Link lengths in mm (SPEC section 3).
+# Link lengths in mm (docs/method.md section 3).
 A, B, C, D, E, F, G = 25.0, 56.0, 83.0, 80.0, 68.0, 67.0, 78.0
 # (d, theta offset, r, alpha) for the fixed row and joints 1..6.
 DH_ROWS = np.array([

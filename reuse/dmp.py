@@ -1,4 +1,4 @@
-"""The motor primitive: 26 parameters -> six joint trajectories (SPEC section 2).
+"""The motor primitive: 26 parameters -> six joint trajectories (docs/method.md section 2).
 
 One 1-D DMP per joint (Kulvicius 2012 "joining" variant as in DmpBbo), start = goal = 0.
 The spring-damper is linear and time invariant, so the explicit Euler recursion is an IIR
@@ -25,7 +25,7 @@ WIDTH_BOUNDS = (0.05, 1.0)
 
 @dataclass(frozen=True)
 class DmpParams:
-    """Every constant of the primitive; defaults are SPEC section 2."""
+    """Every constant of the primitive; defaults are docs/method.md section 2."""
 
     tau: float = 1.0
     real_time_per_tau_s: float = 5.0
@@ -51,7 +51,7 @@ DEFAULT_DMP = DmpParams()
 
 
 def motor_bounds() -> np.ndarray:
-    """Bounds of M as a (26, 2) array, in the SPEC layout."""
+    """Bounds of M as a (26, 2) array, in the docs/method.md section 2 layout."""
     lo = np.full(MOTOR_DIM, -SLOPE_OFFSET_BOUND)
     hi = np.full(MOTOR_DIM, SLOPE_OFFSET_BOUND)
     lo[-N_BASIS:], hi[-N_BASIS:] = WIDTH_BOUNDS

@@ -1,4 +1,4 @@
-"""Evaluation (paper V-C, SPEC section 5): e(t) over a fixed test set, and coverage.
+"""Evaluation (paper V-C, docs/method.md section 5): e(t) over a fixed test set, and coverage.
 
 * Test set E: 150 goals uniform in the (dx, dy) box of S with saliency 1, drawn from a seed
   derived from the task name, so every run of a task meets the same goals. They are stored in

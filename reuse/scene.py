@@ -1,4 +1,4 @@
-"""The interaction scene (SPEC section 4): pybullet DIRECT, only the marker touches the object.
+"""The interaction scene (docs/method.md section 4): pybullet DIRECT, only the marker touches the object.
 
 SI units inside pybullet, mm at the interface. The object sleeps at rest (a sleeping rigid body
 is not integrated): at the start, and again once it has been slower than physics.rest_speed_mm_s

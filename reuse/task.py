@@ -1,4 +1,4 @@
-"""A task is data: the object, the arena and the physics (SPEC section 4).
+"""A task is data: the object, the arena and the physics (docs/method.md section 4).
 
 Tasks live in `config/tasks.yaml`; the workflow passes a task as a JSON object so that a change
 of one task's values reaches Snakemake through `params:`.
@@ -50,7 +50,7 @@ class Task:
 
     @property
     def sensory_bounds(self):
-        """S = [-150, 150] x [-150, 150] x [0, 1] (SPEC section 5)."""
+        """S = [-150, 150] x [-150, 150] x [0, 1] (docs/method.md section 5)."""
         half = self.arena_mm / 2.0
         return [[-half, half], [-half, half], [0.0, 1.0]]
 

@@ -1,4 +1,4 @@
-"""Stem arm: DH forward kinematics, pybullet model, self-collision (SPEC section 3)."""
+"""Stem arm: DH forward kinematics, pybullet model, self-collision (docs/method.md section 3)."""
 
 import numpy as np
 import pybullet as pb

@@ -1,4 +1,4 @@
-"""The motor primitive against SPEC section 2."""
+"""The motor primitive against docs/method.md section 2."""
 
 import numpy as np
 import pytest
@@ -8,7 +8,7 @@ from tests.conftest import random_commands
 
 
 def euler_reference(command, params=dmp.DEFAULT_DMP):
-    """Plain explicit Euler loop, written from the SPEC equations (no shared code but `gate`)."""
+    """Plain explicit Euler loop, written from the docs/method.md section 2 equations (no shared code but `gate`)."""
     slopes, offsets, widths = dmp.split_command(command)
     n, h = params.n_samples, params.dt
     y = np.zeros((n, 6))

@@ -1,4 +1,4 @@
-"""The push scene: exact prefilter, determinism, replay, only the marker touches (SPEC section 4)."""
+"""The push scene: exact prefilter, determinism, replay, only the marker touches (docs/method.md section 4)."""
 
 import json
 import subprocess

@@ -32,7 +32,7 @@ def _common(p):
     p.add_argument("--task", required=True, help="task name from config/tasks.yaml, or a task JSON object")
     p.add_argument("--tasks-file", default=None, help="tasks file (default config/tasks.yaml)")
     p.add_argument("--command", required=True, metavar="FILE.json",
-                   help="JSON file holding the 26 raw motor parameters (SPEC section 2 layout)")
+                   help="JSON file holding the 26 raw motor parameters (docs/method.md section 2 layout)")
 
 
 def load_command(path: str):

@@ -1,6 +1,6 @@
 """`reuse explore | transfer | reuse | evaluate`: the learning stages the workflow chains.
 
-Every parameter of SPEC section 1 is a flag defaulting to the paper's value. Output files are
+Every parameter of docs/method.md section 1 is a flag defaulting to the paper's value. Output files are
 Parquet run files (docs/SCHEMAS.md) written atomically; explore and reuse journal each
 interaction beside the output and continue from it with --resume.
 """

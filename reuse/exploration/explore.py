@@ -1,4 +1,4 @@
-"""EXPLORE (paper Algorithm 1, SPEC section 1), and the loop REUSE shares with it.
+"""EXPLORE (paper Algorithm 1, docs/method.md section 1), and the loop REUSE shares with it.
 
 For t in 0..n-1: if t < K_boot or RANDOM() >= p_goal, motor babbling (or, in REUSE, reuse
 babbling with probability p_transfer); otherwise goal babbling. Goal babbling draws a goal
@@ -29,7 +29,7 @@ from .grid import SensoryGrid
 
 @dataclass(frozen=True)
 class ExplorationParams:
-    """Every parameter of SPEC section 1 and 5 that shapes a run; defaults are the paper's."""
+    """Every parameter of docs/method.md section 1 and 5 that shapes a run; defaults are the paper's."""
 
     n: int = 1000
     k_boot: int = 300

@@ -1,4 +1,4 @@
-"""The uniform sensory grid shared by goal babbling and TRANSFER (SPEC section 1).
+"""The uniform sensory grid shared by goal babbling and TRANSFER (docs/method.md section 1).
 
 Cells are indexed per axis by floor((v - lo) / (hi - lo) * cells), clipped to the edge cells so
 that effects on or past the boundary of S still land in a cell.

@@ -1,4 +1,4 @@
-"""REUSE (paper Algorithm 3, SPEC section 1): EXPLORE where motor babbling may reuse bins.
+"""REUSE (paper Algorithm 3, docs/method.md section 1): EXPLORE where motor babbling may reuse bins.
 
 Every motor-babbling step (the K_boot phase included) becomes, with probability p_transfer,
 reuse babbling: a non-empty bin drawn uniformly, then one of its commands drawn uniformly and

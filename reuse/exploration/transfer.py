@@ -1,4 +1,4 @@
-"""TRANSFER (paper Algorithm 2, SPEC section 1): source commands binned by where their effect fell.
+"""TRANSFER (paper Algorithm 2, docs/method.md section 1): source commands binned by where their effect fell.
 
 The grid is the goal-babbling grid extended to all three sensory dimensions (20 x 20 x 2 by
 default), so "no contact" and "contact" effects land in different cells. Only motor commands

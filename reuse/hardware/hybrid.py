@@ -220,7 +220,7 @@ def _outcome_from_journal(stored: dict) -> Outcome:
 
 def make_hybrid_environment(task: Task, config_path=None, port: str | None = None, journal_dir=None,
                             **kw) -> HybridEnvironment:
-    """The hardware backend of `reuse explore/reuse --backend hardware` (docs/INTERFACES.md).
+    """The hardware backend of `reuse explore/reuse --backend hardware` (docs/architecture.md).
 
     `config_path` None means config/hardware.yaml; `port` overrides bus.port; `journal_dir`
     None means <journal.directory>/<task name>. Keywords go to HybridEnvironment, e.g.

@@ -1,4 +1,4 @@
-"""Inverse models (SPEC section 5).
+"""Inverse models (docs/method.md section 5).
 
 * ``LBFGSBInverse``: minimise ||y_goal - LWLR(x)|| over [0, 1]^d with L-BFGS-B, started at
   the command of the observation whose effect is nearest to the goal (paper IV-A.2), with the

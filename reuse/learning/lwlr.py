@@ -1,4 +1,4 @@
-"""LWLR forward model (paper section IV-A, SPEC section 5).
+"""LWLR forward model (paper section IV-A, docs/method.md section 5).
 
 Motor commands are normalised to [0, 1]^d. For a query x_q: the k = 2 d + 1 nearest
 observations (all of them when fewer), sigma = mean distance of those k, weights

@@ -1,5 +1,5 @@
 """The paper's claims as numbers: early-error reduction, no harm on the dissimilar pair, and the
-salient / total counts per strategy (SPEC section 6)."""
+salient / total counts per strategy (docs/method.md section 6)."""
 
 from __future__ import annotations
 

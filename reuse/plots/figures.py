@@ -1,4 +1,4 @@
-"""The paper's figures (SPEC section 6) from tidy frames; each function returns a Figure.
+"""The paper's figures (docs/method.md section 6) from tidy frames; each function returns a Figure.
 
 Fig. 4: one reused command replayed in the target scene, seen from above.
 Fig. 5: e_B(t) with and without reuse for each pair, median and inter-quartile band.

@@ -428,7 +428,7 @@ def evaluation_flags():
 
 
 def algorithm_params():
-    """The SPEC section 1 values as plain scalars (for figure provenance)."""
+    """The docs/method.md section 1 values as plain scalars (for figure provenance)."""
     return {
         "n": N,
         "k_boot": int(config["explore"]["k_boot"]),

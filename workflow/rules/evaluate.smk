@@ -1,4 +1,4 @@
-# Nearest-neighbour evaluation (SPEC section 5): e(t) and coverage of every run.
+# Nearest-neighbour evaluation (docs/method.md section 5): e(t) and coverage of every run.
 
 
 rule evaluate_explore:

@@ -1,4 +1,4 @@
-# EXPLORE (SPEC section 1): one run per simulated task and repetition. Hardware tasks have no
+# EXPLORE (docs/method.md section 1): one run per simulated task and repetition. Hardware tasks have no
 # job here: their recorded run files are inputs (see explore_run in common.smk).
 
 

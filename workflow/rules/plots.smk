@@ -1,4 +1,4 @@
-# Figures (SPEC section 6): PNG + SVG + a *.provenance.json sidecar each, marked for the report.
+# Figures (docs/method.md section 6): PNG + SVG + a *.provenance.json sidecar each, marked for the report.
 
 
 rule fig4_command:

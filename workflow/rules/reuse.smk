@@ -1,4 +1,4 @@
-# REUSE (SPEC section 1): EXPLORE on the target with reuse babbling from the source's bins of the
+# REUSE (docs/method.md section 1): EXPLORE on the target with reuse babbling from the source's bins of the
 # same repetition. Pairs whose target runs on hardware take recorded runs instead (common.smk).
 
 

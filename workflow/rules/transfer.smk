@@ -1,4 +1,4 @@
-# TRANSFER (SPEC section 1): the bins of one source exploration (simulated or recorded).
+# TRANSFER (docs/method.md section 1): the bins of one source exploration (simulated or recorded).
 
 
 rule transfer_bins:

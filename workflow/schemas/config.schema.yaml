@@ -61,13 +61,13 @@ properties:
     minimum: 1
     maximum: 100000
     default: 1000
-    description: Interactions per run, the budget n of SPEC section 1.
+    description: Interactions per run, the budget n of docs/method.md section 1.
   repetitions:
     type: integer
     minimum: 1
     maximum: 1000
     default: 10
-    description: Repetitions of every exploration and reuse run (SPEC section 6).
+    description: Repetitions of every exploration and reuse run (docs/method.md section 6).
   seeds:
     type: object
     additionalProperties: false
@@ -139,7 +139,7 @@ properties:
           type: object
           additionalProperties: false
           default: {}
-          description: Scene physics (SPEC section 4 leaves these to the implementer).
+          description: Scene physics (our choice, docs/method.md section 4.5).
           properties:
             time_step_s:
               type: number
@@ -222,7 +222,7 @@ properties:
     type: object
     additionalProperties: false
     default: {}
-    description: EXPLORE parameters (SPEC section 1), shared by REUSE.
+    description: EXPLORE parameters (docs/method.md section 1), shared by REUSE.
     properties:
       k_boot:
         type: integer
@@ -241,7 +241,7 @@ properties:
     type: object
     additionalProperties: false
     default: {}
-    description: REUSE parameters (SPEC section 1).
+    description: REUSE parameters (docs/method.md section 1).
     properties:
       p_transfer:
         $ref: "#/$defs/probability"
@@ -269,7 +269,7 @@ properties:
     type: object
     additionalProperties: false
     default: {}
-    description: LWLR forward model and L-BFGS-B inverse model of EXPLORE and REUSE (SPEC section 5).
+    description: LWLR forward model and L-BFGS-B inverse model of EXPLORE and REUSE (docs/method.md section 5).
     properties:
       lwlr_k:
         type: [integer, "null"]
@@ -303,7 +303,7 @@ properties:
     type: object
     additionalProperties: false
     default: {}
-    description: Nearest-neighbour evaluation (SPEC section 5).
+    description: Nearest-neighbour evaluation (docs/method.md section 5).
     properties:
       n_goals:
         type: integer

@@ -1,8 +1,12 @@
-"""The workflow on a real single-node SLURM cluster (Debian slurm-wlm + munge, started here by
+"""The workflow on a real single-node SLURM cluster (Debian slurm-wlm + munge, started by
 workflow/slurm/local_cluster.sh) with the slurm profile: grouped submissions, squeue as the status
-command, and outputs identical to a local run. Skips, saying why, only where the daemons cannot
-be installed or started."""
+command, and outputs identical to a local run.
 
+Tests never install system packages: `.ci/run` installs SLURM (`local_cluster.sh install`) and
+starts it. This test starts an installed cluster that is not running, and skips, saying why,
+when SLURM or Snakemake's SLURM executor plugin is absent or the daemons do not start."""
+
+import importlib.util
 import json
 import os
 import shutil
@@ -25,25 +29,53 @@ def _run(*args, env=None, timeout=900):
                           env={**os.environ, "REUSE_SLURM_DIR": str(STATE), **(env or {})})
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    if shutil.which("slurmctld") is None:
-        if os.geteuid() != 0 or shutil.which("apt-get") is None:
-            pytest.skip("SLURM daemons cannot be started: slurm-wlm is not installed and installing it needs "
-                        "root and apt-get (run `workflow/slurm/local_cluster.sh install`)")
-        proc = _run("install")
-        if proc.returncode != 0:
-            pytest.skip(f"SLURM daemons cannot be started: apt-get install slurm-wlm munge failed: "
-                        f"{proc.stderr.strip()[-300:]}")
+def missing_slurm() -> str | None:
+    """Why the SLURM test cannot run here, or None."""
+    if shutil.which("slurmctld") is None or shutil.which("sbatch") is None:
+        return ("SLURM is not installed (no slurmctld/sbatch on PATH); tests never install system "
+                "packages: run `workflow/slurm/local_cluster.sh install` as root, as .ci/run does")
+    if importlib.util.find_spec("snakemake_executor_plugin_slurm") is None:
+        return ("Snakemake's SLURM executor plugin is not installed (pip package "
+                "snakemake-executor-plugin-slurm, pinned in the requirements that .ci/run installs)")
+    return None
+
+
+def start_cluster() -> tuple[Path, bool]:
+    """(SLURM_CONF path, whether it was already running); skips with the reason when it cannot run."""
+    reason = missing_slurm()
+    if reason:
+        pytest.skip(reason)
     conf = STATE / "slurm.conf"
     already = conf.exists() and subprocess.run(["sinfo", "-h"], capture_output=True,
                                                env={**os.environ, "SLURM_CONF": str(conf)}).returncode == 0
     proc = _run("start")
     if proc.returncode != 0:
         pytest.skip(f"SLURM daemons cannot be started here: {(proc.stderr or proc.stdout).strip()[-400:]}")
+    return conf, already
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    conf, already = start_cluster()
     yield conf
     if not already:
         _run("stop")
+
+
+@pytest.mark.parametrize("absent, reason", [
+    ("slurm", "SLURM is not installed .*local_cluster.sh install"),
+    ("plugin", "SLURM executor plugin is not installed .*snakemake-executor-plugin-slurm"),
+])
+def test_skips_with_its_reason_and_never_installs(monkeypatch, absent, reason):
+    calls = []
+    monkeypatch.setattr(sys.modules[__name__], "_run", lambda *a, **k: calls.append(a))
+    monkeypatch.setattr(subprocess, "run", lambda *a, **k: calls.append(a))
+    monkeypatch.setattr(shutil, "which", lambda tool: None if absent == "slurm" else f"/usr/bin/{tool}")
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: None)
+    monkeypatch.setattr(os, "geteuid", lambda: 0)  # even as root with apt-get at hand
+    with pytest.raises(pytest.skip.Exception, match=reason):
+        start_cluster()
+    assert calls == []
 
 
 def _shim(tmp_path):

@@ -188,6 +188,8 @@ def test_one_dropped_or_corrupt_reply_is_retried_and_counted(emulator, driver):
 @pytest.mark.parametrize("kind, servo, message", [
     ("drop", 3, r"servo 3 \(joint 3\): no status packet \(timeout\) reading present position .* after 1 retry"),
     ("corrupt", 5, r"servo 5 \(joint 5\): corrupt status packet reading present position"),
+    ("garble", 2, r"servo 2 \(joint 2\): servo saw a corrupt instruction \(checksum error bit\) reading "
+                  r"present position .* after 1 retry; torque switched off on all servos$"),
 ])
 def test_a_second_failure_stops_the_arm(emulator, driver, kind, servo, message):
     emulator.inject(Fault(kind, servo, count=2, after=15))

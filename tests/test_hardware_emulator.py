@@ -192,6 +192,23 @@ def test_reply_faults(bus):
     assert err == ct.ERR_CHECKSUM and data == b""
 
 
+def test_each_pending_garble_corrupts_its_own_instruction(bus):
+    """garble:3x2 corrupts two instructions in a row, each answered with an intact checksum-error
+    reply (so the driver's retry fails too); the third instruction is served."""
+    good = send(bus, read(3, ct.PRESENT_POSITION, 2))[0]
+    bus.inject(Fault("garble", 3, count=2))
+    for _ in range(2):
+        replies = send(bus, read(3, ct.PRESENT_POSITION, 2))
+        assert len(replies) == 1 and replies[0].startswith(b"\xff\xff")  # no noise in front
+        assert parse_status(replies[0]) == (3, ct.ERR_CHECKSUM, b"")
+    assert send(bus, read(3, ct.PRESENT_POSITION, 2)) == [good]
+    bus.inject(Fault("drop", 3))
+    bus.inject(Fault("garble", 3))  # queued behind the drop: the next instruction after it
+    assert send(bus, read(3, ct.PRESENT_POSITION, 2)) == []
+    assert parse_status(send(bus, read(3, ct.PRESENT_POSITION, 2))[0])[1] == ct.ERR_CHECKSUM
+    assert send(bus, read(3, ct.PRESENT_POSITION, 2)) == [good]
+
+
 def test_parse_fault():
     assert parse_fault("corrupt:2x3@50") == Fault("corrupt", 2, 3, 50)
     assert parse_fault("overload:4") == Fault("overload", 4)

@@ -339,7 +339,8 @@ class ServoBus:
             return []
         self._fire_faults(servo)
         pending = self._reply_faults.get(ident)
-        if ok and pending and pending[0] == "garble":
+        garbled = bool(ok and pending and pending[0] == "garble")
+        if garbled:  # this instruction arrives corrupted; its checksum-error reply is sent intact
             pending.pop(0)
             ok = False
         data, error = b"", 0
@@ -366,7 +367,8 @@ class ServoBus:
         if not (inst == INST_PING or level == 2 or (level == 1 and inst == INST_READ)):
             return []
         reply = status_packet(servo.id, error | servo.condition_bits(), data)
-        reply = self._apply_reply_fault(ident, reply)
+        if not garbled:
+            reply = self._apply_reply_fault(ident, reply)
         if reply is None:
             return []
         return [(servo.table[ct.RETURN_DELAY] * 2e-6, reply)]
@@ -411,7 +413,7 @@ class ServoBus:
 
     def _apply_reply_fault(self, servo_id: int, reply: bytes) -> bytes | None:
         pending = self._reply_faults.get(servo_id)
-        if not pending:
+        if not pending or pending[0] == "garble":  # a garble is for the next instruction
             return reply
         kind = pending.pop(0)
         if kind == "drop":
@@ -420,7 +422,8 @@ class ServoBus:
             return reply[:-1] + bytes([reply[-1] ^ 0x5A])
         if kind == "truncate":
             return reply[:-2]
-        return b"\x00\x55\xaa" + reply  # noise: junk bytes before the header
+        assert kind == "noise", kind
+        return b"\x00\x55\xaa" + reply  # junk bytes before the header
 
 
 class BusEmulator:

@@ -2,7 +2,7 @@
 
     python benchmarks/bench_hardware.py [--trajectories 2] [--replays 30]
 
-timer    Baseline: the driver's 100 Hz scheduling for 10 s with no bus work (how late this
+timer    Baseline: the driver's 100 Hz slot scheduler for 10 s with no bus work (how late this
          machine wakes a sleeping loop: jitter and skipped slots no control loop can beat).
 loop     The driver playing full 10 s DMP trajectories at 100 Hz against the byte-level
          emulator through dynamixel-sdk, with the emulator in a thread of this process and in a
@@ -37,6 +37,7 @@ from reuse.hardware import capture as cap  # noqa: E402
 from reuse.hardware.config import load_config  # noqa: E402
 from reuse.hardware.driver import ArmDriver  # noqa: E402
 from reuse.hardware.emulator import BusEmulator  # noqa: E402
+from reuse.hardware.realtime import RealTimeSlots  # noqa: E402
 from reuse.scene import replay  # noqa: E402
 from reuse.task import resolve_task  # noqa: E402
 
@@ -50,25 +51,15 @@ def pct(x, q):
 
 
 def timer_baseline(seconds=10.0, rate=100.0):
-    """The driver's scheduling (sleep to the slot, jump ahead when more than a period late)
-    with no bus work at all: what the machine allows any 100 Hz loop."""
-    period, n = 1.0 / rate, int(seconds * rate) + 1
-    late, starts, k, skipped = [], [], 0, 0
-    t0 = time.perf_counter()
-    while k < n:
-        delay = t0 + k * period - time.perf_counter()
-        if delay > 0:
-            time.sleep(delay)
-        elif delay < -period:
-            j = min(int((time.perf_counter() - t0) / period), n - 1)
-            skipped, k = skipped + j - k, j
-        now = time.perf_counter()
-        late.append(now - (t0 + k * period))
-        starts.append(now)
-        k += 1
-    played = len(starts)
-    return {"achieved_rate_hz": float((played - 1) / (starts[-1] - starts[0])), "cycles": played,
-            "skipped_samples": skipped, "wakeup_late_p50_ms": pct(late, 50), "wakeup_late_p99_ms": pct(late, 99),
+    """The driver's own slot scheduler (reuse.hardware.realtime.RealTimeSlots) with no bus work
+    at all: what the machine allows any 100 Hz loop."""
+    slots = RealTimeSlots(int(seconds * rate) + 1, rate)
+    late, starts = [], []
+    for k, start in slots:
+        late.append(start - (slots.t0 + k * slots.period))
+        starts.append(start)
+    return {"achieved_rate_hz": float((slots.played - 1) / (starts[-1] - starts[0])), "cycles": slots.played,
+            "skipped_samples": slots.skipped, "wakeup_late_p50_ms": pct(late, 50), "wakeup_late_p99_ms": pct(late, 99),
             "period_p50_ms": pct(np.diff(starts), 50), "period_p99_ms": pct(np.diff(starts), 99)}
 
 

@@ -5,6 +5,10 @@ The SDK packet timeout is widened to 500 ms here (tests only), so a loaded machi
 a slow reply into a dropped one; most trajectories are short (0.5-2 s)."""
 
 import dataclasses
+import os
+import signal
+import termios
+import threading
 
 import numpy as np
 import pytest
@@ -12,9 +16,10 @@ import pytest
 from reuse import arm, dmp
 from reuse.hardware import control_table as ct
 from reuse.hardware.config import load_config, validate
-from reuse.hardware.driver import ArmDriver, BusError, HardwareError, ServoError, speed_profile
+from reuse.hardware.driver import ArmDriver, BusError, HardwareError, PortFailure, ServoError, speed_profile
 from reuse.errors import ReuseError
 from reuse.hardware.emulator import BusEmulator, Fault, ServoBus
+from reuse.hardware.realtime import RealTimeSlots
 
 TEST_TIMEOUT_MS = 500.0
 
@@ -62,6 +67,25 @@ def test_speed_profile_follows_the_trajectory_with_a_floor():
     units = speed_profile(q, 100.0, 2.0, 20)
     assert units[1, 0] == units[2, 0] == min(int(np.ceil(2 * 600 / 6 / 0.111)), 1023)
     assert units[0, 0] == units[4, 0] == 20 and (units[:, 1:] == 20).all()
+
+
+def test_slot_scheduler_sleeps_to_each_slot_and_skips_stale_ones():
+    """The driver's scheduler on a fake clock: on time it sleeps to every slot; after a stall of
+    3.5 periods it jumps to the slot of the current time; the last slot is always played."""
+    now = [0.0]
+    stall = {4: 0.035}  # the work of slot 4 takes 3.5 periods
+
+    def sleep(s):
+        now[0] += s
+
+    slots = RealTimeSlots(10, 100.0, clock=lambda: now[0], sleep=sleep)
+    played = []
+    for k, start in slots:
+        assert start >= slots.t0 + k * slots.period - 1e-12
+        played.append(k)
+        now[0] += stall.get(k, 0.001)
+    assert played == [0, 1, 2, 3, 4, 7, 8, 9]
+    assert (slots.played, slots.skipped, slots.overruns) == (8, 2, 1)
 
 
 def test_open_checks_models_and_configures_every_servo(emulator, driver, config):
@@ -245,6 +269,64 @@ def test_ctrl_c_during_play_switches_torque_off(emulator, driver, monkeypatch):
     monkeypatch.setattr(driver, "read_ticks", interrupted)
     with pytest.raises(KeyboardInterrupt):
         driver.play(*sweep(1.0))
+    assert not any(torques(emulator))
+
+
+def test_a_failing_serial_port_is_one_line_and_torque_goes_off_where_the_bus_answers(emulator, driver,
+                                                                                       monkeypatch):
+    """A port that fails once (what pyserial does on a flaky adapter): the driver's one-line
+    error, never termios' traceback, and the torque off on every servo, which still answer."""
+    ser = driver.port.ser
+    real, calls = ser.reset_input_buffer, {"n": 0}
+
+    def flaky():
+        calls["n"] += 1
+        if calls["n"] == 60:
+            raise termios.error(5, "Input/output error")
+        return real()
+
+    monkeypatch.setattr(ser, "reset_input_buffer", flaky)
+    with pytest.raises(PortFailure) as info:
+        driver.play(*sweep(1.0))
+    message = str(info.value)
+    assert message == (f"serial port {emulator.port} failed (Input/output error): the adapter was unplugged or "
+                       f"the bus (or its emulator) is gone; torque switched off on all servos")
+    assert not any(torques(emulator))
+
+
+def test_a_vanished_bus_is_one_line_naming_the_servos_left_unconfirmed(config):
+    """The bus disappears mid-trajectory (the emulator's pty closes, as an unplugged adapter
+    does): one line, which says that no servo could be confirmed off; closing does not raise."""
+    emu = BusEmulator().start()
+    d = ArmDriver(config, port=emu.port, packet_timeout_ms=TEST_TIMEOUT_MS).open()
+    try:
+        threading.Timer(0.3, emu.stop).start()
+        with pytest.raises(PortFailure, match=rf"^serial port {emu.port} failed \(.*\): the adapter was unplugged "
+                                              r"or the bus \(or its emulator\) is gone; torque not confirmed off "
+                                              r"on servos \[1, 2, 3, 4, 5, 6\] \(no answer\)") as info:
+            d.play(*sweep(2.0))
+        assert "\n" not in str(info.value)
+    finally:
+        d.close()
+        emu.stop()
+    assert not d.is_open
+
+
+def test_torque_off_is_not_cut_short_by_a_signal(emulator, driver, monkeypatch):
+    """A Ctrl-C that arrives while the torque is being switched off is delivered after it."""
+    if signal.getsignal(signal.SIGINT) != driver.signals._handler:
+        pytest.skip("the driver's stop handlers are not installed (pytest has its own SIGINT handler)")
+    driver.play(*sweep(0.2))
+    assert all(torques(emulator))
+    real = driver.ph.write1ByteTxOnly
+
+    def interrupted_write(port, servo_id, addr, value):
+        os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C just as the torque-off broadcast goes out
+        return real(port, servo_id, addr, value)
+
+    monkeypatch.setattr(driver.ph, "write1ByteTxOnly", interrupted_write)
+    with pytest.raises(KeyboardInterrupt):
+        driver.torque_off()
     assert not any(torques(emulator))
 
 

@@ -17,6 +17,7 @@ import pytest
 from reuse import arm, dmp
 from reuse.environment import SimEnvironment
 from reuse.errors import RunFileError
+from reuse.hardware import control_table as ct
 from reuse.hardware.config import load_config, validate
 from reuse.hardware.driver import ServoError
 from reuse.hardware.emulator import BusEmulator, Fault
@@ -294,7 +295,7 @@ def bus_torques(port):
         p = PortHandler(port)
         p.openPort()
         ph = PacketHandler(1.0)
-        values = [ph.read1ByteTxRx(p, i, 24)[0] for i in range(1, 7)]
+        values = [ph.read1ByteTxRx(p, i, ct.TORQUE_ENABLE)[0] for i in range(1, 7)]
         p.closePort()
         return values
     finally:
@@ -345,3 +346,58 @@ def test_explore_cli_on_the_emulated_bus_interrupted_and_resumed(tmp_path):
     step = read_steps(out)[0]
     assert len(step.marker["time_s"]) == 1001 and step.marker["time_s"][-1] == pytest.approx(10.0)
     assert run.meta["environment"]["hardware"]["port"] == port
+
+
+def explore_on(emu, tmp_path):
+    """`reuse explore --backend hardware` in a subprocess, on an emulator of this process, started
+    once the arm is under torque on its first trajectory; returns (process, journal folder)."""
+    hw = tmp_path / "hardware.yaml"
+    hw.write_text(f"bus: {{packet_timeout_ms: {TIMEOUT_MS}}}\n")  # widened for the test only
+    out = tmp_path / "explore.parquet"
+    cmd = [sys.executable, "-m", "reuse", "explore", "--task", "cube45", "--seed", "4", "--n", "2",
+           "--backend", "hardware", "--port", emu.port, "--hardware-config", str(hw), "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not all(torques(emu)):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read() if proc.poll() else ""
+        time.sleep(0.05)
+    time.sleep(0.5)  # into the trajectory
+    return proc, out.with_name(out.name + ".hardware")
+
+
+def journal_records(journal):
+    out = []
+    for f in sorted(journal.glob(f"{PREFIX}*.npz")):
+        with np.load(f) as z:
+            out.append(json.loads(str(z["record"])))
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_sigterm_stops_a_hardware_run_like_ctrl_c(emulator, tmp_path, sig):
+    """SIGTERM (timeout, scancel, systemd) or SIGHUP mid-trajectory: torque off on every servo,
+    the interaction journalled as interrupted, one line, and the shell's status 128 + signal."""
+    proc, journal = explore_on(emulator, tmp_path)
+    proc.send_signal(sig)
+    assert proc.wait(timeout=60) == 128 + sig
+    name = signal.Signals(sig).name
+    assert proc.stderr.read().strip().splitlines() == [f"interrupted (terminated by {name})"]
+    assert not any(torques(emulator))
+    [record] = journal_records(journal)
+    assert record["status"] == "interrupted" and record["error"] == f"terminated by {name}"
+
+
+@pytest.mark.slow
+def test_a_bus_that_disappears_mid_run_is_one_line(emulator, tmp_path):
+    """The bus goes away mid-trajectory: the driver's one-line error (exit 2), no traceback, and
+    the interaction journalled as a fault."""
+    proc, journal = explore_on(emulator, tmp_path)
+    port = emulator.port
+    emulator.stop()
+    assert proc.wait(timeout=60) == 2
+    lines = proc.stderr.read().strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: serial port {port} failed ("), lines
+    assert "the bus (or its emulator) is gone; torque not confirmed off on servos [1, 2, 3, 4, 5, 6]" in lines[0]
+    [record] = journal_records(journal)
+    assert record["status"] == "fault" and record["error"] == lines[0][len("error: "):]

@@ -40,9 +40,9 @@ def main(argv=None) -> int:
     except ReuseError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, or a signal a command turned into one (hardware: SIGTERM)
+        print(f"interrupted ({exc})" if str(exc) else "interrupted", file=sys.stderr)
+        return 128 + getattr(exc, "signum", 2)  # the shell's status for death by that signal: 130 for SIGINT
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -6,137 +6,36 @@ trajectory at the control rate: per cycle one GroupSyncWrite of goal position + 
 then one READ of the present position of each servo (RX firmware has no bulk read), logging
 (time, commanded, measured) per servo.
 
-Safety: commands are clamped to the soft limits and checked for self-collision before they move; a timed-out or corrupt reply is retried once
-(and counted); a servo error bit, a second failure, a following error beyond the configured
-bound or Ctrl-C switches the torque off on every servo before the error propagates.
+Safety: commands are clamped to the soft limits and checked for self-collision before they
+move; a timed-out or corrupt reply is retried once (and counted); a servo error bit, a second
+failure, a following error beyond the configured bound, a failing serial port, Ctrl-C, SIGTERM
+or SIGHUP switches the torque off on every servo that still answers before the error
+propagates.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import os
-import select
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
-from dynamixel_sdk import (COMM_RX_CORRUPT, COMM_RX_TIMEOUT, COMM_SUCCESS, GroupSyncWrite,
-                           PacketHandler, PortHandler)
+from dynamixel_sdk import COMM_RX_CORRUPT, COMM_RX_TIMEOUT, COMM_SUCCESS, GroupSyncWrite, PacketHandler
 
 from . import control_table as ct
+from .bus import BusError, HardwareError, PortFailure, ServoError, _Port, usb_latency_timer_ms
 from .config import HardwareConfig
+from .joint_log import JointLog, speed_profile
+from .realtime import RealTimeSlots, StopSignals, Terminated
 from ..arm import truncate_self_collisions
 from ..errors import ReuseError
+
+__all__ = ["ArmDriver", "BusError", "HardwareError", "JointLog", "PortFailure", "ServoError", "Terminated",
+           "speed_profile"]
 
 BROADCAST_ID = 0xFE
 PROTOCOL = 1.0
 log = logging.getLogger(__name__)
-
-
-def usb_latency_timer_ms(port_name: str) -> int | None:
-    """The FTDI latency timer of a /dev/ttyUSB* adapter (USB2Dynamixel, U2D2), if it has one."""
-    name = os.path.basename(os.path.realpath(port_name))
-    try:
-        with open(f"/sys/bus/usb-serial/devices/{name}/latency_timer") as fh:
-            return int(fh.read().strip())
-    except (OSError, ValueError):
-        return None
-
-
-class HardwareError(ReuseError):
-    """The arm or its bus failed; the torque is already off when this is raised."""
-
-
-class BusError(HardwareError):
-    pass
-
-
-class ServoError(HardwareError):
-    """A status packet carried error bits: names the servo, its joint and each bit."""
-
-    def __init__(self, servo_id: int, joint: int, error: int, context: str = ""):
-        self.servo_id, self.joint, self.error = servo_id, joint, error
-        self.bits = ct.error_names(error)
-        where = f" {context}" if context else ""
-        super().__init__(f"servo {servo_id} (joint {joint}) reported {' + '.join(self.bits)} error "
-                         f"(status error byte 0x{error:02x}){where}; torque switched off on all servos")
-
-
-class _Port(PortHandler):
-    """dynamixel-sdk's PortHandler, waiting in select() instead of spinning on a zero-timeout
-    read (keeps a CPU free on small machines), with an optional lower bound on the packet
-    timeout (tests widen it so a loaded machine cannot fake a dropped reply)."""
-
-    def __init__(self, port_name: str, min_timeout_ms: float | None = None):
-        super().__init__(port_name)
-        self.min_timeout_ms = min_timeout_ms
-
-    def setPacketTimeout(self, packet_length):
-        super().setPacketTimeout(packet_length)
-        if self.min_timeout_ms is not None:
-            self.packet_timeout = max(self.packet_timeout, self.min_timeout_ms)
-
-    def readPort(self, length):
-        data = self.ser.read(length)
-        if not data:
-            left_ms = self.packet_timeout - self.getTimeSinceStart()
-            if left_ms > 0:
-                select.select([self.ser.fileno()], [], [], min(left_ms, 5.0) / 1000.0)
-                data = self.ser.read(length)
-        return data
-
-
-@dataclass
-class JointLog:
-    """What one played trajectory did, per cycle k and servo j (degrees, seconds from start)."""
-
-    time_s: np.ndarray            # (T,) scheduled time of cycle k
-    cycle_start_s: np.ndarray     # (T,) actual start of cycle k
-    cycle_work_s: np.ndarray      # (T,) sync write + six reads
-    read_time_s: np.ndarray       # (T, 6) mid-point of each servo's READ
-    commanded_deg: np.ndarray     # (T, 6) after soft-limit clamping
-    measured_deg: np.ndarray      # (T, 6)
-    commanded_ticks: np.ndarray   # (T, 6)
-    measured_ticks: np.ndarray    # (T, 6)
-    speed_units: np.ndarray       # (T, 6) moving speed written with each goal
-    retries: int = 0
-    overruns: int = 0             # cycles that started more than one period late
-    skipped: int = 0              # samples skipped to stay in real time after an overrun
-    clamped_samples: int = 0
-    truncated: bool = False       # the self-collision check cut the (clamped) trajectory
-    start_perf_s: float = 0.0     # time.perf_counter() at the start, to align live capture
-    stats: dict = field(default_factory=dict)
-
-    def tracking_error_deg(self) -> np.ndarray:
-        return self.measured_deg - self.commanded_deg
-
-    def arrays(self) -> dict:
-        return {k: getattr(self, k) for k in (
-            "time_s", "cycle_start_s", "cycle_work_s", "read_time_s", "commanded_deg",
-            "measured_deg", "commanded_ticks", "measured_ticks", "speed_units")}
-
-    def summary(self) -> dict:
-        err = np.abs(self.tracking_error_deg())
-        period = np.diff(self.cycle_start_s)
-        return {"cycles": int(len(self.time_s)), "retries": int(self.retries), "overruns": int(self.overruns),
-                "skipped": int(self.skipped),
-                "clamped_samples": int(self.clamped_samples), "truncated": bool(self.truncated),
-                "max_tracking_error_deg": float(err.max()) if err.size else 0.0,
-                "rms_tracking_error_deg": float(np.sqrt((err ** 2).mean())) if err.size else 0.0,
-                "cycle_work_p50_ms": float(np.percentile(self.cycle_work_s, 50) * 1e3) if err.size else 0.0,
-                "cycle_work_p99_ms": float(np.percentile(self.cycle_work_s, 99) * 1e3) if err.size else 0.0,
-                "period_p99_ms": float(np.percentile(period, 99) * 1e3) if period.size else 0.0,
-                **{k: int(v) for k, v in self.stats.items()}}
-
-
-def speed_profile(q_deg: np.ndarray, rate_hz: float, factor: float, min_units: int) -> np.ndarray:
-    """Moving speed per sample: `factor` x the faster of the neighbouring segments' speeds."""
-    step = np.abs(np.diff(q_deg, axis=0)) * rate_hz  # deg/s between samples
-    zero = np.zeros((1, q_deg.shape[1]))
-    v = np.maximum(np.vstack([zero, step]), np.vstack([step, zero]))
-    units = np.ceil(factor * ct.speed_units(v))
-    return np.clip(units, min_units, ct.SPEED_MAX_UNITS).astype(np.int64)
 
 
 class ArmDriver:
@@ -158,6 +57,7 @@ class ArmDriver:
         self.is_open = False
         self.torque_enabled = False
         self.models: list[int] = []
+        self.signals = StopSignals()
         self._sync = GroupSyncWrite(self.port, self.ph, ct.GOAL_POSITION, 4)
 
     # -- lifecycle ----------------------------------------------------------------------
@@ -171,6 +71,7 @@ class ArmDriver:
             self.port.closePort()
             raise HardwareError(f"{self.port_name}: baud rate {self.config.baud_rate} not supported")
         self.is_open = True
+        self.signals.install()  # SIGTERM and SIGHUP stop the arm as Ctrl-C does
         latency = usb_latency_timer_ms(self.port_name)
         if latency is not None and latency > 2:
             log.warning("%s: USB latency timer is %d ms; every status packet then waits up to that long "
@@ -187,11 +88,12 @@ class ArmDriver:
     def close(self) -> None:
         if not self.is_open:
             return
-        self.torque_off()
         try:
+            self.torque_off()
             self.port.closePort()
         finally:
             self.is_open = False
+            self.signals.restore()
 
     def __enter__(self):
         return self.open() if not self.is_open else self
@@ -294,25 +196,37 @@ class ArmDriver:
         raise error
 
     # -- torque -------------------------------------------------------------------------
-    def torque_off(self) -> None:
-        """Broadcast torque off (no reply on a broadcast), then verify; never raises."""
+    def torque_off(self) -> list[int]:
+        """Broadcast torque off (no reply on a broadcast), then verify servo by servo; never
+        raises, and no signal interrupts it. Returns the IDs not confirmed off (empty: all off)."""
         if not self.is_open:
-            return
-        self.port.is_using = False  # an interrupted transaction may have left the flag set
-        for _ in range(3):
-            try:
-                self.ph.write1ByteTxOnly(self.port, BROADCAST_ID, ct.TORQUE_ENABLE, 0)
-                time.sleep(0.001)
-                still_on = []
-                for servo_id in self.ids:
-                    value, result, _ = self.ph.read1ByteTxRx(self.port, servo_id, ct.TORQUE_ENABLE)
-                    if result != COMM_SUCCESS or value:
-                        still_on.append(servo_id)
-                if not still_on:
+            return []
+        unconfirmed = list(self.ids)
+        with self.signals.shielded():
+            for _ in range(3):
+                self.port.is_using = False  # an interrupted transaction may have left the flag set
+                try:
+                    self.ph.write1ByteTxOnly(self.port, BROADCAST_ID, ct.TORQUE_ENABLE, 0)
+                    time.sleep(0.001)
+                except PortFailure:
+                    pass  # the broadcast did not go out; a servo that answers below is still switched off
+                for servo_id in list(unconfirmed):
+                    try:
+                        value, result, _ = self.ph.read1ByteTxRx(self.port, servo_id, ct.TORQUE_ENABLE)
+                        if result == COMM_SUCCESS and value:
+                            self.ph.write1ByteTxOnly(self.port, servo_id, ct.TORQUE_ENABLE, 0)
+                            time.sleep(0.001)
+                            value, result, _ = self.ph.read1ByteTxRx(self.port, servo_id, ct.TORQUE_ENABLE)
+                    except PortFailure:
+                        self.port.is_using = False
+                        continue
+                    if result == COMM_SUCCESS and not value:
+                        unconfirmed.remove(servo_id)
+                if not unconfirmed:
                     break
-            except Exception:  # pragma: no cover - best effort on a failing bus
-                self.port.is_using = False
-        self.torque_enabled = False
+            self.port.is_using = False
+            self.torque_enabled = False
+        return unconfirmed
 
     def torque_on(self) -> None:
         """Goal := present position first, so enabling torque never makes the arm jump."""
@@ -376,7 +290,9 @@ class ArmDriver:
                 self.torque_on()
             self.move_to(q[0])
             log = self._run(q)
-        except BaseException:  # HardwareError already switched it off; Ctrl-C and bugs must too
+        except PortFailure as exc:
+            raise PortFailure(f"{exc}; {_torque_report(self.torque_off())}") from None
+        except BaseException:  # HardwareError already switched it off; signals and bugs must too
             self.torque_off()
             raise
         log.clamped_samples = clamped
@@ -401,9 +317,8 @@ class ArmDriver:
             self._run(np.repeat(q_target[None], settle, axis=0), check_following=False)
 
     def _run(self, q: np.ndarray, check_following: bool = True) -> JointLog:
-        """Play q (n, 6) in real time. A cycle that starts more than one period late jumps to
-        the sample of the current time (the arm moves in real time, so late samples are stale);
-        the last sample is always played. Only played samples are logged."""
+        """Play q (n, 6) in real time, one RealTimeSlots slot per sample (late samples are
+        skipped, the last one always played); only played samples are logged."""
         c = self.config.control
         n, m = q.shape
         ticks = self.jm.to_ticks(q)
@@ -414,20 +329,13 @@ class ArmDriver:
         over_since = None  # time the following error first exceeded the limit, in this episode
         index, starts, work = np.empty(n, np.int64), np.empty(n), np.empty(n)
         read_t, meas = np.empty((n, m)), np.empty((n, m), dtype=np.int64)
-        retries0, overruns, played, k = self.stats["retries"], 0, 0, 0
-        t0 = time.perf_counter()
-        while k < n:
-            delay = t0 + k * period - time.perf_counter()
-            if delay > 0:
-                time.sleep(delay)
-            elif delay < -period:
-                overruns += 1
-                k = min(int((time.perf_counter() - t0) / period), n - 1)
-            start = time.perf_counter()
+        retries0, played = self.stats["retries"], 0
+        slots = RealTimeSlots(n, self.rate_hz)
+        for k, start in slots:
             self._send(ticks[k], speeds[k])
             meas[played], read_t[played] = self.read_ticks()
             work[played] = time.perf_counter() - start
-            starts[played], index[played] = start - t0, k
+            starts[played], index[played] = start - slots.t0, k
             if check_following:
                 err = np.abs(self.jm.to_deg(meas[played]) - q[k])
                 if err.max() <= limit:
@@ -441,11 +349,18 @@ class ArmDriver:
                         f"t = {k * period:.2f} s, more than control.max_following_error_deg = {limit:g} for "
                         f"{window:g} s: blocked or overloaded arm; torque switched off on all servos"))
             played += 1
-            k += 1
+        t0 = slots.t0
         idx = index[:played]
         return JointLog(time_s=idx * period, cycle_start_s=starts[:played], cycle_work_s=work[:played],
                         read_time_s=read_t[:played] - t0, commanded_deg=q[idx],
                         measured_deg=self.jm.to_deg(meas[:played]), commanded_ticks=ticks[idx],
                         measured_ticks=meas[:played], speed_units=speeds[idx],
-                        retries=self.stats["retries"] - retries0, overruns=overruns,
-                        skipped=n - played, start_perf_s=t0, stats=dict(self.stats))
+                        retries=self.stats["retries"] - retries0, overruns=slots.overruns,
+                        skipped=slots.skipped, start_perf_s=t0, stats=dict(self.stats))
+
+
+def _torque_report(unconfirmed: list[int]) -> str:
+    if not unconfirmed:
+        return "torque switched off on all servos"
+    return (f"torque not confirmed off on servos {unconfirmed} (no answer): they may still hold their pose, "
+            f"cut servo power")

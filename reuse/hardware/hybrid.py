@@ -155,13 +155,14 @@ class HybridEnvironment:
             log = self.driver.play(time_s, q)
             duration = float(time_s[-1] - time_s[0])
             path, raw = self.source.end(index, log, duration, self.rate_hz)
-        except BaseException as exc:
+            result = replay(path.time_s, path.marker_mm, self.task, prefilter=self.prefilter, record=True)
+        except BaseException as exc:  # Ctrl-C, SIGTERM (driver.Terminated) and SIGHUP are interruptions
             status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "fault"
             arrays = dict(planned, **(_log_arrays(log) if log is not None else {}))
-            self.journal.write(x, status, arrays, error=str(exc) or type(exc).__name__,
-                               capture=self.source.name, stats=dict(self.driver.stats), **trunc)
+            with self.driver.signals.shielded():  # a second signal must not cut the record short
+                self.journal.write(x, status, arrays, error=str(exc) or type(exc).__name__,
+                                   capture=self.source.name, stats=dict(self.driver.stats), **trunc)
             raise
-        result = replay(path.time_s, path.marker_mm, self.task, prefilter=self.prefilter, record=True)
         q_grid = cap.measured_joints_on(log, path.time_s)
         quat = getattr(result, "object_quat", None)
         recording = Recording(path.time_s, q_grid, path.marker_mm, result.object_mm, result.first_contact_time_s,

@@ -64,6 +64,8 @@ learner:
   inverse_gtol: 1.0e-3
   inverse_gradient: analytic
   inverse_objective: squared
+  inverse_maxls: 5        # line-search evaluations per L-BFGS-B iteration
+  saliency_weight: 1000.0 # saliency residual weight in the inverse objective (original 0/1000 scale)
 
 # Nearest-neighbour evaluation (docs/method.md section 5).
 evaluation:

@@ -1,7 +1,8 @@
 """Run files: Parquet tables with a versioned schema and provenance metadata (docs/SCHEMAS.md).
 
-Three schemas, all at version 1: ``run`` (one row per interaction of EXPLORE / REUSE or a
-hardware replay), ``bins`` (TRANSFER output) and ``evaluation`` (e(t) and coverage). Every file
+Three schemas, each with its own version (SCHEMA_VERSIONS): ``run`` (one row per interaction of
+EXPLORE / REUSE or a hardware replay), ``bins`` (TRANSFER output) and ``evaluation`` (e(t) and
+coverage). Readers also accept the older versions in READABLE_VERSIONS. Every file
 carries the metadata key ``reuse`` (a JSON object: schema, schema_version, kind, task, params,
 seed, backend, code_version, inputs {path: sha256}, created_utc, plus schema extras).
 
@@ -28,7 +29,10 @@ from . import __version__
 from .atomic import atomic_path
 from .errors import RunFileError
 
-SCHEMA_VERSION = 1
+# run 2 added the forward model's prediction for goal-babbling commands (pred_dx, pred_dy,
+# pred_saliency); a version-1 run file reads with those all null
+SCHEMA_VERSIONS = {"run": 2, "bins": 1, "evaluation": 1}
+READABLE_VERSIONS = {"run": (1, 2), "bins": (1,), "evaluation": (1,)}
 METADATA_KEY = b"reuse"
 STRATEGIES = ("motor", "goal-random", "goal-cell", "reuse")
 GOAL_STRATEGIES = ("goal-random", "goal-cell")
@@ -36,6 +40,7 @@ KINDS = {"run": ("explore", "reuse", "replay"), "bins": ("bins",), "evaluation":
 BACKENDS = ("sim", "hardware")
 EFFECT_COLUMNS = ("dx", "dy", "saliency")
 GOAL_COLUMNS = ("goal_dx", "goal_dy", "goal_saliency")
+PREDICTION_COLUMNS = ("pred_dx", "pred_dy", "pred_saliency")
 MARKER_COLUMNS = ("marker_time_s", "marker_x", "marker_y", "marker_z")
 CELL_COLUMNS = ("cell_dx", "cell_dy", "cell_saliency")
 EVALUATION_COLUMNS = ("t", "error_mean", "error_median", "coverage_mm2")
@@ -75,7 +80,7 @@ def make_metadata(schema: str, kind: str, *, task: dict | None, params: dict, se
         raise ValueError(f"kind {kind!r} is not a {schema} kind")
     return {
         "schema": schema,
-        "schema_version": SCHEMA_VERSION,
+        "schema_version": SCHEMA_VERSIONS[schema],
         "kind": kind,
         "task": task,
         "params": params,
@@ -110,19 +115,23 @@ class Step:
     goal: np.ndarray | None = None
     source_row: int | None = None
     marker: dict | None = None  # {"time_s": [...], "x": [...], "y": [...], "z": [...]}
+    prediction: np.ndarray | None = None  # the learner's expected effect of the command (goal steps)
 
     def to_json(self) -> dict:
         return {"t": self.t, "strategy": self.strategy, "command": self.command.tolist(),
                 "effect": self.effect.tolist(), "truncated": self.truncated,
                 "goal": None if self.goal is None else self.goal.tolist(),
-                "source_row": self.source_row, "marker": self.marker}
+                "source_row": self.source_row, "marker": self.marker,
+                "prediction": None if self.prediction is None else self.prediction.tolist()}
 
     @classmethod
     def from_json(cls, d: dict) -> "Step":
+        pred = d.get("prediction")  # journals written before predictions were recorded lack it
         return cls(t=int(d["t"]), strategy=d["strategy"], command=np.asarray(d["command"], float),
                    effect=np.asarray(d["effect"], float), truncated=bool(d["truncated"]),
                    goal=None if d["goal"] is None else np.asarray(d["goal"], float),
-                   source_row=d["source_row"], marker=d.get("marker"))
+                   source_row=d["source_row"], marker=d.get("marker"),
+                   prediction=None if pred is None else np.asarray(pred, float))
 
 
 def run_table(steps: list[Step], motor_dim: int, marker_paths: bool = False) -> pa.Table:
@@ -139,6 +148,9 @@ def run_table(steps: list[Step], motor_dim: int, marker_paths: bool = False) -> 
         cols[name] = pa.array(Y[:, i], pa.float64())
     for i, name in enumerate(GOAL_COLUMNS):
         cols[name] = pa.array([None if s.goal is None else float(s.goal[i]) for s in steps], pa.float64())
+    for i, name in enumerate(PREDICTION_COLUMNS):
+        cols[name] = pa.array([None if s.prediction is None else float(s.prediction[i]) for s in steps],
+                              pa.float64())
     cols["source_row"] = pa.array([s.source_row for s in steps], pa.int64())
     cols["truncated"] = pa.array([bool(s.truncated) for s in steps], pa.bool_())
     if marker_paths:
@@ -185,9 +197,9 @@ def _open(path, schema: str) -> tuple[pa.Table, dict]:
         raise RunFileError(f"{path}: metadata 'reuse' must be a JSON object")
     if meta.get("schema") != schema:
         raise RunFileError(f"{path}: metadata field 'schema' is {meta.get('schema')!r}, expected {schema!r}")
-    if meta.get("schema_version") != SCHEMA_VERSION:
+    if meta.get("schema_version") not in READABLE_VERSIONS[schema]:
         raise RunFileError(f"{path}: metadata field 'schema_version' is {meta.get('schema_version')!r}, "
-                           f"expected {SCHEMA_VERSION}")
+                           f"expected {' or '.join(map(str, READABLE_VERSIONS[schema]))}")
     if meta.get("kind") not in KINDS[schema]:
         raise RunFileError(f"{path}: metadata field 'kind' is {meta.get('kind')!r}, expected one of "
                            f"{list(KINDS[schema])}")
@@ -269,6 +281,7 @@ def read_run(path, motor_dim: int | None = None) -> Loaded:
             r = wrong[0]
             raise RunFileError(f"{path}: column '{c}' row {r} is {'null' if is_goal[r] else goals[r, i]}, "
                                f"expected {'a goal' if is_goal[r] else 'null'} for strategy {strategy[r]!r}")
+    predictions = _predictions(path, table, meta, strategy, is_goal)
     source_row = _column(path, table, "source_row", "int", nullable=True)
     is_reuse = strategy == "reuse"
     wrong = np.flatnonzero((source_row < 0) == is_reuse)
@@ -279,12 +292,37 @@ def read_run(path, motor_dim: int | None = None) -> Loaded:
                            f"{'a row index' if is_reuse[r] else 'null'} for strategy {strategy[r]!r}")
     truncated = _column(path, table, "truncated", "bool")
     cols = {"t": t, "strategy": strategy, "commands": commands, "effects": effects, "goals": goals,
-            "source_row": source_row, "truncated": truncated}
+            "predictions": predictions, "source_row": source_row, "truncated": truncated}
     present = [c for c in MARKER_COLUMNS if c in table.column_names]
     if present and len(present) != len(MARKER_COLUMNS):
         missing = sorted(set(MARKER_COLUMNS) - set(present))[0]
         raise RunFileError(f"{path}: column '{missing}' is missing (marker path columns come together)")
     return Loaded(Path(path), table, meta, cols)
+
+
+def _predictions(path, table: pa.Table, meta: dict, strategy, is_goal) -> np.ndarray:
+    """(n, 3) predicted effects, NaN where null: only goal rows may hold one, all three or none.
+
+    Version-1 files have no prediction columns: all null."""
+    n = table.num_rows
+    if meta["schema_version"] == 1:
+        return np.full((n, 3), np.nan)
+    pred = np.column_stack([_column(path, table, c, "float", nullable=True) for c in PREDICTION_COLUMNS]) \
+        if n else np.empty((0, 3))
+    null = np.isnan(pred)
+    for i, c in enumerate(PREDICTION_COLUMNS):
+        wrong = np.flatnonzero(~null[:, i] & ~is_goal)
+        if wrong.size:
+            r = wrong[0]
+            raise RunFileError(f"{path}: column '{c}' row {r} is {pred[r, i]}, expected null for strategy "
+                               f"{strategy[r]!r} (only goal babbling records a prediction)")
+        wrong = np.flatnonzero(null[:, i] != null[:, 0])
+        if wrong.size:
+            r = wrong[0]
+            raise RunFileError(f"{path}: column '{c}' row {r} is {'null' if null[r, i] else pred[r, i]}, "
+                               f"expected {'null' if null[r, 0] else 'a value'} like 'pred_dx' "
+                               f"(the prediction columns are null together)")
+    return pred
 
 
 def read_steps(path, motor_dim: int | None = None) -> list[Step]:
@@ -298,6 +336,7 @@ def read_steps(path, motor_dim: int | None = None) -> list[Step]:
                  effect=c["effects"][i].copy(), truncated=bool(c["truncated"][i]),
                  goal=None if np.isnan(c["goals"][i, 0]) else c["goals"][i].copy(),
                  source_row=None if c["source_row"][i] < 0 else int(c["source_row"][i]),
+                 prediction=None if np.isnan(c["predictions"][i, 0]) else c["predictions"][i].copy(),
                  marker=None if markers is None or markers["x"][i] is None
                  else {k: markers[k][i] for k in markers})
             for i in range(run.n)]

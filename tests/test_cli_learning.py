@@ -84,7 +84,7 @@ def test_help_documents_every_parameter(capsys):
     for cmd, flags in {
         "explore": ["--task", "--seed", "--n", "--k-boot", "--p-goal", "--p-random", "--grid-cells",
                     "--saliency-cells", "--lwlr-k", "--inverse-maxiter", "--inverse-ftol", "--inverse-gtol",
-                    "--inverse-gradient", "--inverse-objective", "--inverse-maxls", "--out", "--resume", "--backend", "--port", "--hardware-config"],
+                    "--inverse-gradient", "--inverse-objective", "--inverse-maxls", "--saliency-weight", "--out", "--resume", "--backend", "--port", "--hardware-config"],
         "reuse": ["--bins", "--p-transfer", "--k-boot", "--p-goal", "--p-random", "--resume"],
         "transfer": ["--source", "--out", "--grid-cells", "--saliency-cells"],
         "evaluate": ["--task", "--run", "--out", "--n-goals", "--coverage-radius-mm", "--reexecute"],

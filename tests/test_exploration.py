@@ -188,6 +188,24 @@ def test_explorer_records_what_it_did():
         assert s.truncated == ((s.command[5] + 400) / 800 > 0.95)
 
 
+def test_goal_steps_record_the_models_prediction_for_their_command():
+    """pred_* is the forward model's effect for the chosen command, on the observations before it."""
+    from reuse.learning.lwlr import LWLRForwardModel
+
+    env = AnalyticEnvironment(threshold=0.5)
+    steps = explore(env, ExplorationParams(n=90, k_boot=40, **FAST), seed=8)
+    model = LWLRForwardModel(env.motor_bounds)
+    goals = 0
+    for s in steps:
+        if s.goal is None:
+            assert s.prediction is None
+        else:
+            goals += 1
+            np.testing.assert_allclose(s.prediction, model.predict(s.command), rtol=1e-12, atol=1e-9)
+        model.update(s.command, s.effect)
+    assert goals > 20
+
+
 def test_parameters_are_validated():
     with pytest.raises(ConfigError, match="p_goal"):
         ExplorationParams(p_goal=1.5)
@@ -195,6 +213,10 @@ def test_parameters_are_validated():
         ExplorationParams(k_boot=-1)
     with pytest.raises(ConfigError, match="inverse_gradient"):
         ExplorationParams(inverse_gradient="x")
+    for bad in (0.0, -1.0, float("inf")):
+        with pytest.raises(ConfigError, match="'saliency_weight' is .*, expected a positive number"):
+            ExplorationParams(saliency_weight=bad)
+    assert ExplorationParams().saliency_weight == 1000.0
 
 
 def test_k_boot_zero_starts_with_motor_babbling_then_goals():

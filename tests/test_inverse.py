@@ -61,3 +61,75 @@ def test_nearest_neighbour_inverse(rng):
     assert nearest_effect_index(Y, Y[42]) == 42
     # first row on ties
     assert nearest_effect_index(np.zeros((5, 3)), np.ones(3)) == 0
+
+
+def _unweighted_inverse(model, goal, maxls=5):
+    """The objective before the saliency weight existed, written out: weight 1 must equal it."""
+    from scipy.optimize import minimize
+
+    def f_and_grad(qn):
+        pred, jac = model.predict_with_jacobian(qn)
+        r = goal - pred
+        return 0.5 * float(r @ r), -(r @ jac)
+
+    start = model.X_normalised[nearest_effect_index(model.Y, goal)].copy()
+    res = minimize(f_and_grad, start, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * model.dim,
+                   options={"maxiter": 500, "ftol": 1e-5, "gtol": 1e-3, "maxls": maxls})
+    return model.denormalise(np.clip(res.x, 0.0, 1.0))
+
+
+def contact_model(rng, n=300):
+    """Saliency 1 only where x0 > 0.5, and displacement that grows with x1 regardless of contact:
+    reaching a far goal exactly means giving up contact."""
+    b = dmp.motor_bounds()
+    X = rng.uniform(b[:, 0], b[:, 1], size=(n, 26))
+    Xn = (X - b[:, 0]) / (b[:, 1] - b[:, 0])
+    Y = np.column_stack([100 * Xn[:, 1] - 150 * (Xn[:, 0] > 0.5), 10 * Xn[:, 2], (Xn[:, 0] > 0.5) * 1.0])
+    return LWLRForwardModel(b).fit(X, Y)
+
+
+def test_weight_one_is_the_unweighted_objective_bit_for_bit(rng):
+    model = contact_model(rng)
+    for goal in ([40.0, 5.0, 1.0], [-60.0, 2.0, 1.0]):
+        goal = np.array(goal)
+        np.testing.assert_array_equal(LBFGSBInverse(model, saliency_weight=1.0).infer(goal),
+                                      _unweighted_inverse(model, goal))
+
+
+@pytest.mark.parametrize("objective", ["squared", "norm"])
+def test_weighted_value_and_gradient_agree(rng, objective):
+    """The analytic gradient is the derivative of the weighted value (central differences)."""
+    model = smooth_model(rng)
+    goal = np.array([20.0, -10.0, 1.0])
+    inv = LBFGSBInverse(model, objective=objective, saliency_weight=1000.0)
+    fg = inv._objective(goal)
+    f_fd = LBFGSBInverse(model, objective=objective, gradient="finite-difference",
+                         saliency_weight=1000.0)._objective(goal)
+    q = np.full(26, 0.45)
+    value, grad = fg(q)
+    assert value == pytest.approx(f_fd(q), rel=1e-12)
+    r = (goal - model.predict_normalised(q)) * np.array([1.0, 1.0, 1000.0])
+    assert value == pytest.approx(0.5 * r @ r if objective == "squared" else np.linalg.norm(r), rel=1e-12)
+    h = 1e-6
+    for i in (0, 3, 7):
+        e = np.zeros(26)
+        e[i] = h
+        numeric = (fg(q + e)[0] - fg(q - e)[0]) / (2 * h)
+        assert grad[i] == pytest.approx(numeric, rel=1e-4, abs=1e-6 * max(1.0, abs(value)))
+
+
+def test_saliency_weight_keeps_contact_that_weight_one_trades_away(rng):
+    model = contact_model(rng, n=600)
+    lost = kept = 0
+    for gx in np.linspace(60.0, 95.0, 8):  # beyond what contact rows reach (x1 <= 1 gives <= -50)
+        goal = np.array([gx, 5.0, 1.0])
+        for w, tally in ((1.0, "one"), (1000.0, "heavy")):
+            x = LBFGSBInverse(model, saliency_weight=w).infer(goal)
+            salient = model.predict(x)[2] >= 0.5
+            if tally == "one":
+                lost += not salient
+            else:
+                kept += salient
+    assert kept == 8 and lost >= 4
+    with pytest.raises(ReuseError, match="saliency_weight"):
+        LBFGSBInverse(model, saliency_weight=0.0)

@@ -21,6 +21,7 @@ def _steps(rng, n=12, marker=False):
         steps.append(rf.Step(t=t, strategy=strategy, command=rng.uniform(-400, 400, 26),
                              effect=np.array([rng.normal(), rng.normal(), float(t % 2)]),
                              truncated=bool(t % 3 == 0), goal=goal,
+                             prediction=None if goal is None else goal + rng.normal(size=3),
                              source_row=t * 2 if strategy == "reuse" else None,
                              marker={"time_s": [0.0, 0.01], "x": [1.0, 2.0], "y": [0.0, 0.5],
                                      "z": [3.0, 3.0]} if marker else None))
@@ -43,15 +44,18 @@ def test_run_round_trip_and_metadata(rng, tmp_path):
         np.testing.assert_array_equal(s.command, u.command)
         np.testing.assert_array_equal(s.effect, u.effect)
         assert (s.goal is None and u.goal is None) or np.array_equal(s.goal, u.goal)
+        assert (s.prediction is None and u.prediction is None) or np.array_equal(s.prediction, u.prediction)
     run = rf.read_run(path)
     meta = run.meta
-    assert meta["schema"] == "run" and meta["schema_version"] == 1 and meta["kind"] == "explore"
+    assert meta["schema"] == "run" and meta["schema_version"] == 2 and meta["kind"] == "explore"
     assert meta["task"]["name"] == "cube" and meta["seed"] == 7 and meta["backend"] == "sim"
     assert meta["inputs"] == {str(src): rf.sha256_file(src)}
     assert meta["code_version"].startswith("0.")
     t = pq.read_table(path)
     assert t.column_names[:4] == ["t", "strategy", "m00", "m01"] and "m25" in t.column_names
     assert t.schema.field("goal_dx").type == pa.float64() and t.column("goal_dx").null_count == 6
+    for name in rf.PREDICTION_COLUMNS:
+        assert t.schema.field(name).type == pa.float64() and t.column(name).null_count == 6
     assert t.schema.field("source_row").type == pa.int64() and t.schema.field("truncated").type == pa.bool_()
 
 
@@ -92,9 +96,60 @@ def good(rng, tmp_path):
 
 def test_wrong_schema_version(good):
     path, table, meta = good
-    _rewrite(path, table, {**meta, "schema_version": 2})
-    with pytest.raises(RunFileError, match=r"run.parquet: metadata field 'schema_version' is 2, expected 1"):
+    _rewrite(path, table, {**meta, "schema_version": 3})
+    with pytest.raises(RunFileError, match=r"run.parquet: metadata field 'schema_version' is 3, expected 1 or 2$"):
         rf.read_run(path)
+
+
+def test_versions_are_per_schema(rng, tmp_path):
+    assert rf.SCHEMA_VERSIONS == {"run": 2, "bins": 1, "evaluation": 1}
+    path = rf.write_bins([0], [[1, 2, 0]], [0], rng.uniform(-1, 1, (1, 26)), tmp_path / "b.parquet",
+                         _meta("bins", "bins"))
+    assert rf.read_bins(path).meta["schema_version"] == 1
+    table = pq.read_table(path)
+    _rewrite(path, table, {**rf.read_bins(path).meta, "schema_version": 2})
+    with pytest.raises(RunFileError, match=r"b.parquet: metadata field 'schema_version' is 2, expected 1$"):
+        rf.read_bins(path)
+
+
+def test_version_1_run_files_read_with_null_predictions(good):
+    """A run file as version 1 wrote it: no prediction columns."""
+    path, table, meta = good
+    _rewrite(path, table.drop_columns(list(rf.PREDICTION_COLUMNS)), {**meta, "schema_version": 1})
+    run = rf.read_run(path)
+    assert run.columns["predictions"].shape == (12, 3) and np.isnan(run.columns["predictions"]).all()
+    steps = rf.read_steps(path)
+    assert all(s.prediction is None for s in steps) and steps[1].goal is not None
+    # a version-2 file must have them
+    _rewrite(path, table.drop_columns(["pred_dy"]), meta)
+    with pytest.raises(RunFileError, match=r"run.parquet: column 'pred_dy' is missing"):
+        rf.read_run(path)
+
+
+def _set(table, name, values):
+    return table.set_column(table.column_names.index(name), name, pa.array(values, pa.float64()))
+
+
+def test_predictions_only_on_goal_rows_and_together(good):
+    path, table, _ = good
+    pred = table.column("pred_dx").to_pylist()
+    assert pred[0] is None and table.column("strategy")[0].as_py() == "motor"
+    _rewrite(path, _set(table, "pred_dx", [1.5] + pred[1:]))
+    with pytest.raises(RunFileError, match=r"column 'pred_dx' row 0 is 1.5, expected null for strategy 'motor'"):
+        rf.read_run(path)
+    sal = table.column("pred_saliency").to_pylist()
+    assert sal[1] is not None
+    _rewrite(path, _set(table, "pred_saliency", sal[:1] + [None] + sal[2:]))
+    with pytest.raises(RunFileError, match=r"column 'pred_saliency' row 1 is null, expected a value"):
+        rf.read_run(path)
+
+
+def test_journal_steps_without_a_prediction_read_as_none(rng):
+    step = _steps(rng)[1]
+    d = step.to_json()
+    np.testing.assert_array_equal(rf.Step.from_json(d).prediction, step.prediction)
+    del d["prediction"]
+    assert rf.Step.from_json(d).prediction is None
 
 
 def test_missing_column(good):

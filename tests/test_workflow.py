@@ -105,6 +105,13 @@ def test_k_boot_reruns_everything_downstream_of_exploration(tiny):
     assert jobs == EVERYTHING
 
 
+@pytest.mark.parametrize("key,value", [("saliency_weight", 1.0), ("inverse_maxls", 7)])
+def test_learner_option_reruns_explorations_reuse_evaluations_and_plots(tiny, key, value):
+    jobs = dry_run_jobs(tiny, extra_configs=_with(tiny, key, {"learner": {key: value}}))
+    assert jobs == (explore(*TASKS) | transfer("cube", "ball") | reuse(*PAIRS) | eval_explore(*TASKS)
+                    | eval_reuse(*PAIRS) | ALL_PLOTS)
+
+
 def test_one_object_size_reruns_only_that_tasks_jobs(tiny):
     jobs = dry_run_jobs(tiny, extra_configs=_with(tiny, "size", {"tasks": {"ball": {"size_mm": 30.0}}}))
     assert jobs == (explore("ball") | transfer("ball") | reuse("cube-ball", "ball-cube") | eval_explore("ball")

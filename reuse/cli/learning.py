@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, RunFileError
-from ..learning.inverse import MAXLS
+from ..learning.inverse import MAXLS, SALIENCY_WEIGHT
 
 DEFAULTS = dict(n=1000, k_boot=300, p_goal=0.9, p_random=0.8, p_transfer=0.5, grid_cells=20,
                 saliency_cells=2)
@@ -85,6 +85,9 @@ def _exploration_args(p, reuse: bool):
                         "jumps where its neighbour set changes and a line search across a jump spends all of them")
     p.add_argument("--inverse-objective", choices=("squared", "norm"), default="squared",
                    help="minimise the squared error (default; smooth at the goal) or its norm")
+    p.add_argument("--saliency-weight", type=_positive_float, default=SALIENCY_WEIGHT,
+                   help=f"weight of the saliency residual in the inverse objective (default {SALIENCY_WEIGHT:g}, "
+                        "the original code's 0/1000 saliency scale; 1 weighs contact like 1 mm)")
     p.add_argument("--out", required=True, metavar="RUN.parquet", help="run file to write")
     p.add_argument("--resume", action="store_true",
                    help="continue from the journal RUN.parquet.journal of a killed run")
@@ -188,7 +191,8 @@ def _params(args, reuse: bool):
         grid_cells=args.grid_cells, saliency_cells=args.saliency_cells, lwlr_k=args.lwlr_k,
         inverse_maxiter=args.inverse_maxiter, inverse_ftol=args.inverse_ftol,
         inverse_gtol=args.inverse_gtol, inverse_gradient=args.inverse_gradient,
-        inverse_objective=args.inverse_objective, inverse_maxls=args.inverse_maxls)
+        inverse_objective=args.inverse_objective, inverse_maxls=args.inverse_maxls,
+        saliency_weight=args.saliency_weight)
 
 
 def run_explore(args) -> int:

@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from ..errors import ConfigError
-from ..learning.inverse import GRADIENTS, MAXLS, OBJECTIVES, LBFGSBInverse
+from ..learning.inverse import GRADIENTS, MAXLS, OBJECTIVES, SALIENCY_WEIGHT, LBFGSBInverse
 from ..learning.lwlr import LWLRForwardModel
 from ..runfiles import Step
 from .grid import SensoryGrid
@@ -45,6 +45,7 @@ class ExplorationParams:
     inverse_gradient: str = "analytic"
     inverse_objective: str = "squared"
     inverse_maxls: int = MAXLS
+    saliency_weight: float = SALIENCY_WEIGHT  # of the inverse objective's saliency residual
 
     def __post_init__(self):
         for name in ("n", "grid_cells", "saliency_cells", "inverse_maxiter", "inverse_maxls"):
@@ -58,8 +59,8 @@ class ExplorationParams:
                 raise ConfigError(f"parameter '{name}' is {v!r}, expected a probability in [0, 1]")
         if self.lwlr_k is not None and self.lwlr_k < 1:
             raise ConfigError(f"parameter 'lwlr_k' is {self.lwlr_k!r}, expected an integer >= 1 or none")
-        for name in ("inverse_ftol", "inverse_gtol"):
-            if not getattr(self, name) > 0:
+        for name in ("inverse_ftol", "inverse_gtol", "saliency_weight"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
                 raise ConfigError(f"parameter '{name}' is {getattr(self, name)!r}, expected a positive number")
         if self.inverse_objective not in OBJECTIVES:
             raise ConfigError(f"parameter 'inverse_objective' is {self.inverse_objective!r}, expected one of "
@@ -111,7 +112,8 @@ class Explorer:
         self.model = LWLRForwardModel(self.motor_bounds, k=params.lwlr_k, capacity=max(params.n, 1))
         self.inverse = LBFGSBInverse(self.model, maxiter=params.inverse_maxiter, ftol=params.inverse_ftol,
                                      gtol=params.inverse_gtol, gradient=params.inverse_gradient,
-                                     objective=params.inverse_objective, maxls=params.inverse_maxls)
+                                     objective=params.inverse_objective, maxls=params.inverse_maxls,
+                                     saliency_weight=params.saliency_weight)
         # goal cells: the (dx, dy) grid; an effect is salient when it falls in the upper
         # saliency cell of the 3-D grid (saliency >= 0.5 for 2 cells)
         self.goal_grid = SensoryGrid(self.sensory_bounds[:2], [params.grid_cells] * 2)
@@ -138,8 +140,11 @@ class Explorer:
         if step.strategy == "reuse" and self.bins is not None:
             self.bins.remove(step.source_row)
 
-    def choose(self) -> tuple[str, np.ndarray, np.ndarray | None, int | None]:
-        """(strategy, command, goal, source_row) for the next step."""
+    def choose(self) -> tuple[str, np.ndarray, np.ndarray | None, int | None, np.ndarray | None]:
+        """(strategy, command, goal, source_row, prediction) for the next step.
+
+        ``prediction`` is the forward model's effect for the chosen command (goal babbling only),
+        so a run file shows how wrong the model was, step by step."""
         p, rng = self.params, self.rng
         # with no observation yet (K_boot = 0) there is no model to invert: motor babbling
         if self.t < p.k_boot or self.t == 0 or rng.random() >= p.p_goal:
@@ -149,13 +154,14 @@ class Explorer:
                 drawn = reuse_babbling(rng, self.bins)
                 if drawn is not None:
                     command, source_row = drawn
-                    return "reuse", command, None, source_row
-            return "motor", motor_babbling(rng, self.motor_bounds), None, None
+                    return "reuse", command, None, source_row, None
+            return "motor", motor_babbling(rng, self.motor_bounds), None, None, None
         strategy, goal = goal_babbling(rng, p.p_random, self.sensory_bounds, self.goal_grid, self.salient_cells)
-        return strategy, self.inverse.infer(goal), goal, None
+        command = self.inverse.infer(goal)
+        return strategy, command, goal, None, self.model.predict(command)
 
     def step(self) -> Step:
-        strategy, command, goal, source_row = self.choose()
+        strategy, command, goal, source_row, prediction = self.choose()
         record = bool(getattr(self.env, "records_marker_paths", False))
         outcome = self.env.execute(command, record=record) if record else self.env.execute(command)
         marker = None
@@ -166,7 +172,7 @@ class Explorer:
                       "y": m[:, 1].tolist(), "z": m[:, 2].tolist()}
         step = Step(t=self.t, strategy=strategy, command=np.asarray(command, dtype=float),
                     effect=np.asarray(outcome.effect, dtype=float).copy(), truncated=bool(outcome.truncated),
-                    goal=goal, source_row=source_row, marker=marker)
+                    goal=goal, source_row=source_row, marker=marker, prediction=prediction)
         self.observe(step)
         return step
 

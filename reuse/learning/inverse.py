@@ -15,6 +15,8 @@
   and 82 mm. (Executing the nearest neighbour's command unchanged reaches 27 mm: on this
   chaotic push scene the LWLR's smooth local model does not predict what small command
   changes do; goal babbling therefore explores around known commands.)
+  The saliency residual is multiplied by ``saliency_weight`` (default 1000, see
+  SALIENCY_WEIGHT) in the value and the gradient; effects stay on the 0/1 saliency scale.
 * ``NearestNeighbourInverse``: the test inverse model of the evaluation (paper V-C): the
   command of the observation whose effect is nearest to the goal.
 """
@@ -35,6 +37,11 @@ OBJECTIVES = ("squared", "norm")
 # evaluations per goal at n = 1000 on a real cube run. With 5: ~24 evaluations, 2.4 ms instead
 # of 10 ms per goal, and the same reach error on the real scene (benchmarks/bench_learning.py).
 MAXLS = 5
+# The original code put saliency on a 0/1000 scale next to displacements in mm, so losing contact
+# costs as much as a metre of displacement error. With a 0/1 residual L-BFGS-B trades contact
+# away for a few mm of displacement (goal babbling then touches the ball in ~55 % of steps
+# instead of the paper's > 85 %, section VI-B2). Only the learner's residual is weighted.
+SALIENCY_WEIGHT = 1000.0
 
 
 def nearest_effect_index(effects: np.ndarray, goal: np.ndarray) -> int:
@@ -48,7 +55,7 @@ class LBFGSBInverse:
 
     def __init__(self, model: LWLRForwardModel, maxiter: int = 500, ftol: float = 1e-5,
                  gtol: float = 1e-3, gradient: str = "analytic", objective: str = "squared",
-                 maxls: int = MAXLS):
+                 maxls: int = MAXLS, saliency_weight: float = SALIENCY_WEIGHT):
         if gradient not in GRADIENTS:
             raise ReuseError(f"inverse gradient {gradient!r}, expected one of {', '.join(GRADIENTS)}")
         if objective not in OBJECTIVES:
@@ -57,26 +64,34 @@ class LBFGSBInverse:
         self.model = model
         self.maxiter, self.ftol, self.gtol, self.maxls = int(maxiter), float(ftol), float(gtol), int(maxls)
         self.gradient = gradient
+        if not (np.isfinite(saliency_weight) and saliency_weight > 0):
+            raise ReuseError(f"inverse saliency_weight {saliency_weight!r}, expected a positive number")
+        self.saliency_weight = float(saliency_weight)
         self.last_result = None
 
     def _objective(self, goal):
         model = self.model
         squared = self.objective == "squared"
+        # residual weights (1, 1, w) for (dx, dy, saliency); x * 1.0 is exact, so w = 1 is the
+        # unweighted objective bit for bit
+        weights = np.ones(goal.shape[0])
+        weights[-1] = self.saliency_weight
 
         def f(qn):
-            r = goal - model.predict_normalised(qn)
+            r = (goal - model.predict_normalised(qn)) * weights
             e2 = float(r @ r)
             return 0.5 * e2 if squared else np.sqrt(e2)
 
         def f_and_grad(qn):
             pred, jac = model.predict_with_jacobian(qn)
-            r = goal - pred
+            r = (goal - pred) * weights
+            rw = r * weights  # d r / d pred = -diag(weights)
             if squared:
-                return 0.5 * float(r @ r), -(r @ jac)
+                return 0.5 * float(r @ r), -(rw @ jac)
             e = float(np.sqrt(r @ r))
             if e == 0.0:
                 return 0.0, np.zeros_like(qn)
-            return e, -(r @ jac) / e
+            return e, -(rw @ jac) / e
 
         return f if self.gradient == "finite-difference" else f_and_grad
 

@@ -412,6 +412,8 @@ def learner_flags():
         f"--inverse-gtol {float(lr['inverse_gtol'])!r}",
         f"--inverse-gradient {lr['inverse_gradient']}",
         f"--inverse-objective {lr['inverse_objective']}",
+        f"--inverse-maxls {int(lr['inverse_maxls'])}",
+        f"--saliency-weight {float(lr['saliency_weight'])!r}",
     ]
     return " ".join(flags)
 

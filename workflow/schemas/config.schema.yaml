@@ -299,6 +299,16 @@ properties:
         enum: [squared, norm]
         default: squared
         description: Minimise the squared distance to the goal, or its norm.
+      inverse_maxls:
+        type: integer
+        minimum: 1
+        default: 5
+        description: L-BFGS-B line-search evaluations per iteration (the LWLR surface jumps where its neighbour set changes).
+      saliency_weight:
+        type: number
+        exclusiveMinimum: 0
+        default: 1000.0
+        description: Weight of the saliency residual in the inverse objective; 1000 is the original code's 0/1000 saliency scale, 1 weighs losing contact like 1 mm. Effects, grids and the evaluation keep saliency 0/1.
   evaluation:
     type: object
     additionalProperties: false

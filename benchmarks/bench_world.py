@@ -1,17 +1,26 @@
 """Simulated world timings, each beside its baseline measured in the same run.
 
-    python benchmarks/bench_world.py [--n-contact 10000] [--quick]
+    python benchmarks/bench_world.py [--n-contact 10000] [--quick] [--against REV]
 
 Reports: median time of a non-contact episode (prefilter rejects it; DMP, self-collision and FK
 included) and of a contact episode, each against the same episodes with the prefilter and early
 stop disabled (full physics); and the contact rate of random motor babbling per task.
+
+--against REV also times the same contact episodes on reuse/scene.py as it was at git revision
+REV (loaded from `git show` into a module at run time, nothing copied into the tree), one
+episode after the other, so that both see the same machine load; and checks that both give the
+same effects, bit for bit.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import subprocess
+import sys
 import time
+import types
+from pathlib import Path
 
 import numpy as np
 
@@ -32,11 +41,51 @@ def median_ms(fn, items, repeat=3):
     return 1e3 * float(np.median(times))
 
 
+def scene_module_at(rev: str) -> types.ModuleType:
+    """reuse/scene.py at git revision `rev`, as a module of the reuse package."""
+    repo = Path(__file__).resolve().parent.parent
+    src = subprocess.run(["git", "-C", str(repo), "show", f"{rev}:reuse/scene.py"], capture_output=True,
+                         text=True, check=True).stdout
+    module = types.ModuleType(f"reuse._scene_at_{rev.replace('~', '_').replace('^', '_')}")
+    module.__package__ = "reuse"
+    sys.modules[module.__name__] = module  # dataclasses look their module up
+    exec(compile(src, f"{rev}:reuse/scene.py", "exec"), module.__dict__)
+    return module
+
+
+def side_by_side(task, commands, rev: str, repeat: int = 3) -> dict:
+    """Contact episodes on today's scene and on the scene at `rev`, alternating, best of `repeat`."""
+    from reuse.scene import Scene
+
+    other = scene_module_at(rev).Scene(task)
+    here = Scene(task)
+    paths = [marker_path(x) for x in commands]
+    t_here, t_other, same = [], [], True
+    for t, _, m, _ in paths:
+        best_here = best_other = np.inf
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            a = here.run(t, m)
+            t1 = time.perf_counter()
+            b = other.run(t, m)
+            t2 = time.perf_counter()
+            best_here, best_other = min(best_here, t1 - t0), min(best_other, t2 - t1)
+        same &= bool(np.array_equal(a.effect, b.effect))
+        t_here.append(best_here)
+        t_other.append(best_other)
+    here_ms, other_ms = 1e3 * float(np.median(t_here)), 1e3 * float(np.median(t_other))
+    return {"revision": rev, "episodes": len(paths), "scene_run_ms": here_ms, "scene_run_at_revision_ms": other_ms,
+            "ratio_to_revision": here_ms / other_ms, "summed_ratio_to_revision": float(sum(t_here) / sum(t_other)),
+            "same_effects": same}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n-contact", type=int, default=10000, help="random commands per task for contact rates")
     ap.add_argument("--episodes", type=int, default=60, help="episodes per timing")
     ap.add_argument("--quick", action="store_true", help="small sample sizes (smoke run)")
+    ap.add_argument("--against", metavar="REV", default=None,
+                    help="also time contact episodes on reuse/scene.py at this git revision, side by side")
     args = ap.parse_args(argv)
     if args.quick:
         args.n_contact, args.episodes = 500, 10
@@ -71,6 +120,9 @@ def main(argv=None):
     report["speedup_non_contact"] = report["non_contact_full_physics_ms"] / report["non_contact_ms"]
     report["speedup_contact"] = report["contact_full_physics_ms"] / report["contact_ms"]
     report["contact_real_time_factor"] = 10_000.0 / report["contact_ms"]
+
+    if args.against:
+        report["contact_scene_vs_revision"] = side_by_side(tasks["cube"], touch, args.against)
 
     rates = {}
     for name in ("cube", "ball", "cube2"):

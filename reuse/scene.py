@@ -179,118 +179,203 @@ class Scene:
 
         prefilter: no physics at all when the marker never comes within reach (an object that
         is never touched has not moved). early_stop: skip the steps where the object sleeps and
-        the marker is out of reach (before the first approach, and once the object rests again):
-        a sleeping body is not integrated, so they change nothing. Both are exact (tested); both
-        off is full physics, every step.
+        the marker cannot wake it (before the first approach, between approaches, and once the
+        object rests for good): a sleeping body is not integrated, so they change nothing. Both
+        are exact (tested); both off is full physics, every step.
         """
         time_s = np.asarray(time_s, dtype=float)
         marker_mm = np.asarray(marker_mm, dtype=float)
         if prefilter and self._surely_out_of_reach(marker_mm):
             return self._null_result(len(time_s), record)
         path = self.physics_path(time_s, marker_mm)
-        n_steps = path.shape[0] - 1
-        obj = self.start_mm.copy()
-        reach2 = self.reach_mm ** 2
-        near = self._near(path[1:], obj)
-        steps = np.diff(path, axis=0)
-        step_mm = np.sqrt(np.sum(steps ** 2, axis=1))
-        # Wake only when a touch is possible within one step: a woken, untouched object would
-        # otherwise pick up solver drift.
-        wake2 = (self.touch_mm + step_mm.max(initial=0.0) + WAKE_MARGIN_MM) ** 2
-        if prefilter and not near.any():
+        if prefilter and not self._near(path[1:], self.start_mm).any():
             return self._null_result(len(time_s), record)
+        ep = Episode(self, time_s, path, record)
+        i = ep.next_approach(0) if early_stop else 0
+        if i is None:  # the marker never comes close enough to wake the object
+            return self._null_result(len(time_s), record)
+        self._rebuild()
+        while i is not None and i < ep.n_steps:
+            i = self._contact_phase(ep, i, until_rest=early_stop)
+            if ep.resting and early_stop:
+                i = ep.next_approach(i)
+        return ep.result()
 
-        c = self.client
-        dt = self.task.physics.time_step_s
-        pb.removeBody(self.object, physicsClientId=c)
-        pb.removeBody(self.marker, physicsClientId=c)
+    def _rebuild(self):
+        """Fresh object (asleep at the start pose) and marker: no contact cache survives."""
+        pb.removeBody(self.object, physicsClientId=self.client)
+        pb.removeBody(self.marker, physicsClientId=self.client)
         self._add_movers((self.start_mm, self.start_quat))
-        marker, body = self.marker, self.object
-        # Plain Python floats in the loop: numpy scalar arithmetic costs more than the physics.
-        # Flat lists: nested tolist() of 2400 rows costs more than the stepping it serves.
-        targets = (path[1:] * MM).ravel().tolist()
-        velocity = (steps * (MM / dt)).ravel().tolist()
-        ahead = path[1:].ravel().tolist()
+
+    def _contact_phase(self, ep: "Episode", i: int, until_rest: bool) -> int:
+        """Simulate from step i (the marker within wake distance of a resting object, or any
+        step in full physics) until the rest rule puts the object to sleep (`until_rest`) or
+        the path ends; returns the next step to consider. Each step: the marker follows the
+        path within reach of the object and is parked out of it, a resting object is woken
+        when a touch is possible within one step, Bullet steps, the first contact is looked
+        for, and an awake object is read back for the rest rule."""
+        c, marker, body = self.client, self.marker, self.object
         reset_pose, reset_vel, step = pb.resetBasePositionAndOrientation, pb.resetBaseVelocity, pb.stepSimulation
         get_vel, get_pose, contacts = pb.getBaseVelocity, pb.getBasePositionAndOrientation, pb.getContactPoints
-        wake_up = pb.ACTIVATION_STATE_WAKE_UP
-        ph = self.task.physics
-        rest_v2 = (ph.rest_speed_mm_s * MM) ** 2
-        rest_w2 = ph.rest_spin_rad_s ** 2
-        rest_steps = max(1, int(round(ph.rest_time_s / dt)))
-        identity = (0.0, 0.0, 0.0, 1.0)
-        trace = np.empty((n_steps + 1, 3)) if record else None
-        quats = np.empty((n_steps + 1, 4)) if record else None
-        quat = self.start_quat
-        if record:
-            trace[0], quats[0] = obj, quat
-        ox, oy, oz = obj.tolist()
-        # resting: the object sleeps (start state, or at rest by the rest rule). A sleeping body is
-        # not integrated, so its steps with the marker out of reach change nothing: skippable.
-        resting = True
-        touched, first_contact, stepped, last = False, None, 0, 0
-        # parked_seen: the marker is parked and a step has run since, so Bullet has dropped its
-        # pair with the object; only then is skipping identical to stepping.
-        parked, parked_seen, still = True, True, 0
-        i = 0
-        while i < n_steps:
-            if resting and early_stop and parked_seen and not near[i]:
-                later = np.flatnonzero(near[i:])
-                if later.size == 0:
-                    break
-                i += int(later[0])
-            if record and i > last:
-                trace[last + 1:i + 1], quats[last + 1:i + 1] = obj, quat
-            k = 3 * i
+        identity, zero = (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
+        reach2, wake2, rest = self.reach_mm ** 2, ep.wake2, ep.rest_rule
+        first, targets, velocity, ahead = ep.marker_lists(i)
+        ox, oy, oz = ep.object_mm
+        n = ep.n_steps
+        while i < n:
+            k = 3 * (i - first)
             px, py, pz = ahead[k:k + 3]
             d2 = (px - ox) ** 2 + (py - oy) ** 2 + (pz - oz) ** 2
             close = d2 < reach2
             if close:
                 reset_pose(marker, targets[k:k + 3], identity, physicsClientId=c)
-                reset_vel(marker, velocity[k:k + 3], (0.0, 0.0, 0.0), physicsClientId=c)
-                parked = False
-            elif not parked:  # out of reach: it cannot touch, so keep it out of the way
+                reset_vel(marker, velocity[k:k + 3], zero, physicsClientId=c)
+                ep.parked = False
+            elif not ep.parked:  # out of reach: it cannot touch, so keep it out of the way
                 reset_pose(marker, PARKED, identity, physicsClientId=c)
-                reset_vel(marker, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), physicsClientId=c)
-                parked = True
-            if resting and d2 < wake2:
-                pb.changeDynamics(body, -1, activationState=wake_up, physicsClientId=c)
-                resting, still = False, 0
+                reset_vel(marker, zero, zero, physicsClientId=c)
+                ep.parked = True
+            if ep.resting and d2 < wake2:
+                pb.changeDynamics(body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP, physicsClientId=c)
+                ep.resting = False
+                rest.restart()
             step(physicsClientId=c)
-            stepped += 1
-            parked_seen = parked
-            if close and not touched:
+            ep.stepped += 1
+            if close and not ep.touched:
                 for point in contacts(marker, body, physicsClientId=c):
                     if point[8] <= 0.0:  # contact distance: touching or penetrating
-                        touched, first_contact = True, (i + 1) * dt + time_s[0]
+                        ep.touch(i)
                         break
-            if not resting:
-                v, w = get_vel(body, physicsClientId=c)
-                pos, quat = get_pose(body, physicsClientId=c)
-                ox, oy, oz = pos[0] / MM, pos[1] / MM, pos[2] / MM
-                obj = np.array([ox, oy, oz])
-                slow = (v[0] ** 2 + v[1] ** 2 + v[2] ** 2 < rest_v2
-                        and w[0] ** 2 + w[1] ** 2 + w[2] ** 2 < rest_w2)
-                still = still + 1 if slow and not close else 0
-                if still >= rest_steps:  # the rest rule: slow, marker away -> the object sleeps
-                    self._sleep()
-                    resting = True
-                    near = self._near(path[1:], obj)
-            if record:
-                trace[i + 1], quats[i + 1] = obj, quat
-            last = i + 1
             i += 1
-        if record and last < n_steps:
-            trace[last + 1:], quats[last + 1:] = obj, quat
-        if not touched:  # an untouched object has not moved: no solver drift counts as an effect
-            obj = self.start_mm.copy()
-            if record:
-                trace[:], quats[:] = obj, self.start_quat
-        effect = np.array([obj[0] - self.start_mm[0], obj[1] - self.start_mm[1], float(touched)])
-        if not record:
-            return SceneResult(effect, touched, first_contact, stepped)
-        steps = np.minimum(np.round((time_s - time_s[0]) / dt).astype(int), n_steps)
-        return SceneResult(effect, touched, first_contact, stepped, trace[steps], quats[steps])
+            if not ep.resting:
+                pos, ep.quat = get_pose(body, physicsClientId=c)
+                ox, oy, oz = pos[0] / MM, pos[1] / MM, pos[2] / MM
+                ep.object_mm = (ox, oy, oz)
+                if close:  # the marker within reach: the object is not at rest
+                    rest.restart()
+                elif rest.at_rest(*get_vel(body, physicsClientId=c)):
+                    self._sleep()
+                    ep.fall_asleep()
+                    if until_rest:
+                        ep.keep(i)
+                        return i
+            if ep.record:
+                ep.keep(i)
+        return i
+
+
+class RestRule:
+    """The rest rule (part of the scene model): an awake object slower than rest_speed_mm_s and
+    rest_spin_rad_s for rest_time_s, with the marker out of reach all that time, is put to sleep."""
+
+    def __init__(self, physics):
+        self.speed2 = (physics.rest_speed_mm_s * MM) ** 2
+        self.spin2 = physics.rest_spin_rad_s ** 2
+        self.steps = max(1, int(round(physics.rest_time_s / physics.time_step_s)))
+        self.still = 0
+
+    def restart(self):
+        self.still = 0
+
+    def at_rest(self, velocity, spin) -> bool:
+        """One step's linear velocity (m/s) and spin (rad/s), the marker out of reach: is the
+        object at rest now? (A step with the marker within reach restarts the count.)"""
+        v, w = velocity, spin
+        if v[0] ** 2 + v[1] ** 2 + v[2] ** 2 < self.speed2 and w[0] ** 2 + w[1] ** 2 + w[2] ** 2 < self.spin2:
+            self.still += 1
+        else:
+            self.still = 0
+        return self.still >= self.steps
+
+
+class Episode:
+    """What one episode knows: the marker path at the physics rate, the object's pose and
+    state (resting or awake), the first touch, and the per-step recording when asked."""
+
+    def __init__(self, scene: Scene, time_s: np.ndarray, path: np.ndarray, record: bool):
+        self.scene = scene
+        self.time_s, self.path = time_s, path
+        self.n_steps = n = path.shape[0] - 1
+        self.dt = dt = scene.task.physics.time_step_s
+        steps = np.diff(path, axis=0)
+        # Wake only when a touch is possible within one step: a woken, untouched object would
+        # otherwise pick up solver drift.
+        step_mm = np.sqrt(np.sum(steps ** 2, axis=1))
+        self.wake2 = (scene.touch_mm + step_mm.max(initial=0.0) + WAKE_MARGIN_MM) ** 2
+        self._steps = steps
+        self._lists = None
+        self.rest_rule = RestRule(scene.task.physics)
+        self.object_mm = tuple(scene.start_mm.tolist())
+        self.quat = scene.start_quat
+        self.resting, self.parked = True, True  # asleep at the start pose; marker parked
+        self.touched, self.first_contact, self.stepped = False, None, 0
+        self._near = self._wakeable = None
+        self.record = record
+        self.trace = np.empty((n + 1, 3)) if record else None
+        self.quats = np.empty((n + 1, 4)) if record else None
+        self.kept = 0  # recording filled up to this index
+        if record:
+            self.trace[0], self.quats[0] = scene.start_mm, scene.start_quat
+
+    def next_approach(self, i: int) -> int | None:
+        """The early stop: the step >= i from which the object must be simulated (None: never
+        again). That is the start of the marker's last approach within reach before the next
+        step at which it can wake the resting object. Every step before it changes nothing:
+        the object sleeps, the marker was parked when the object fell asleep, and a pass within
+        reach that ends out of reach without waking the object leaves no trace (tested against
+        full physics)."""
+        if self._near is None:
+            obj = np.asarray(self.object_mm)
+            d2 = np.sum((self.path[1:] - obj) ** 2, axis=1)
+            self._near, self._wakeable = d2 < self.scene.reach_mm ** 2, d2 < self.wake2
+        later = np.flatnonzero(self._wakeable[i:])
+        if later.size == 0:
+            return None
+        wake = i + int(later[0])
+        away = np.flatnonzero(~self._near[i:wake])
+        start = i + int(away[-1]) + 1 if away.size else i
+        self.keep(start)
+        return start
+
+    def marker_lists(self, first: int) -> tuple[int, list, list, list]:
+        """(first step, targets m, velocities m/s, positions mm): flat lists from step `first`
+        on, built once, when the episode needs physics (later calls never ask for earlier
+        steps). Plain Python floats in the loop: numpy scalar arithmetic costs more than the
+        physics; nested tolist() of 2400 rows costs more than the stepping it serves."""
+        if self._lists is None:
+            ahead = self.path[1 + first:]
+            self._lists = (first, (ahead * MM).ravel().tolist(),
+                           (self._steps[first:] * (MM / self.dt)).ravel().tolist(), ahead.ravel().tolist())
+        return self._lists
+
+    def fall_asleep(self):
+        self.resting = True
+        self._near = None  # the object rests somewhere else now
+
+    def touch(self, i: int):
+        self.touched, self.first_contact = True, (i + 1) * self.dt + self.time_s[0]
+
+    def keep(self, i: int):
+        """Record the object's pose at every sample index up to i."""
+        if self.record and i > self.kept:
+            self.trace[self.kept + 1:i + 1], self.quats[self.kept + 1:i + 1] = self.object_mm, self.quat
+            self.kept = i
+
+    def result(self) -> SceneResult:
+        scene = self.scene
+        start = scene.start_mm
+        self.keep(self.n_steps)
+        if not self.touched:  # an untouched object has not moved: no solver drift counts as an effect
+            obj = start.copy()
+            if self.record:
+                self.trace[:], self.quats[:] = obj, scene.start_quat
+        else:
+            obj = np.array(self.object_mm)
+        effect = np.array([obj[0] - start[0], obj[1] - start[1], float(self.touched)])
+        if not self.record:
+            return SceneResult(effect, self.touched, self.first_contact, self.stepped)
+        idx = np.minimum(np.round((self.time_s - self.time_s[0]) / self.dt).astype(int), self.n_steps)
+        return SceneResult(effect, self.touched, self.first_contact, self.stepped, self.trace[idx], self.quats[idx])
 
 
 _SCENES: dict[str, Scene] = {}

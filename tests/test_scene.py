@@ -9,7 +9,7 @@ import pytest
 
 from reuse import errors
 from reuse.environment import SimEnvironment, marker_path
-from reuse.scene import Scene, replay
+from reuse.scene import Episode, RestRule, Scene, replay
 from reuse.task import Task, load_tasks, resolve_task
 from tests.conftest import random_commands
 
@@ -58,6 +58,66 @@ def test_early_stop_alone_is_exact(tasks, rng):
     full = SimEnvironment(tasks["ball"], prefilter=False, early_stop=False)
     for x in _touching(fast, rng, 10):
         assert np.array_equal(fast.execute(x).effect, full.execute(x).effect)
+
+
+def _pass_then_push(scene, band_mm):
+    """A marker path (time_s, mm) at table height: it passes the object at band_mm beyond the
+    touching distance, leaves its reach, comes back and pushes straight through it."""
+    x0, y0, z0 = scene.start_mm
+    side = scene.touch_mm + band_mm
+    legs = [np.linspace([x0 - 80, y0 + side, z0], [x0 + 80, y0 + side, z0], 300),  # the pass
+            np.linspace([x0 + 80, y0 + side, z0], [x0 - 80, y0 + 80, z0], 200),  # out of reach
+            np.linspace([x0 - 80, y0 + 80, z0], [x0 - 80, y0, z0], 100),
+            np.linspace([x0 - 80, y0, z0], [x0 + 40, y0, z0], 300)]  # the push
+    marker = np.concatenate(legs)
+    return np.arange(len(marker)) * 0.01, marker
+
+
+@pytest.mark.parametrize("name", ["cube", "ball"])
+def test_early_stop_skips_a_pass_that_does_not_wake(tasks, name):
+    """The early stop starts physics at the marker's last approach before the wake: a pass
+    within reach that leaves again without waking the object is not simulated, and the effect,
+    first contact and recording equal full physics."""
+    scene = Scene(tasks[name])
+    time_s, marker = _pass_then_push(scene, band_mm=15.0)
+    fast = scene.run(time_s, marker, record=True)
+    full = scene.run(time_s, marker, prefilter=False, early_stop=False, record=True)
+    assert fast.touched and abs(fast.effect[0]) > 1.0
+    assert np.array_equal(fast.effect, full.effect)
+    assert fast.first_contact_time_s == full.first_contact_time_s
+    assert np.array_equal(fast.object_mm, full.object_mm) and np.array_equal(fast.object_quat, full.object_quat)
+    path = scene.physics_path(time_s, marker)
+    in_reach = np.sum((path[1:] - scene.start_mm) ** 2, axis=1) < scene.reach_mm ** 2
+    last_approach = int(np.flatnonzero(in_reach[:-1] < in_reach[1:])[-1]) + 1
+    assert in_reach[:last_approach].sum() > 100  # the pass was within reach for many steps ...
+    assert fast.physics_steps <= len(path) - 1 - last_approach  # ... and none of them ran
+
+
+def test_next_approach_is_the_start_of_the_last_pass_before_the_wake(tasks):
+    scene = Scene(tasks["cube"])
+    time_s, marker = _pass_then_push(scene, band_mm=15.0)
+    ep = Episode(scene, time_s, scene.physics_path(time_s, marker), record=False)
+    d = np.sqrt(np.sum((ep.path[1:] - scene.start_mm) ** 2, axis=1))
+    wake = int(np.flatnonzero(d ** 2 < ep.wake2)[0])
+    start = ep.next_approach(0)
+    assert d[start - 1] >= scene.reach_mm and np.all(d[start:wake] < scene.reach_mm)
+    assert ep.next_approach(wake + 1) is None or ep.next_approach(wake + 1) > wake
+    far = Episode(scene, time_s, scene.physics_path(time_s, marker + [0, 500, 0]), record=False)
+    assert far.next_approach(0) is None
+
+
+def test_rest_rule_needs_rest_time_of_slow_steps(tasks):
+    physics = tasks["cube"].physics
+    rule = RestRule(physics)
+    slow = (0.5 * physics.rest_speed_mm_s * 1e-3, 0.0, 0.0), (0.0, 0.0, 0.5 * physics.rest_spin_rad_s)
+    fast = (2.0 * physics.rest_speed_mm_s * 1e-3, 0.0, 0.0), (0.0, 0.0, 0.0)
+    assert rule.steps == round(physics.rest_time_s / physics.time_step_s)
+    assert not any(rule.at_rest(*slow) for _ in range(rule.steps - 1))
+    assert not rule.at_rest(*fast)  # a fast step restarts the count
+    assert not any(rule.at_rest(*slow) for _ in range(rule.steps - 1))
+    rule.restart()  # as a step with the marker within reach does
+    assert not any(rule.at_rest(*slow) for _ in range(rule.steps - 1))
+    assert rule.at_rest(*slow)
 
 
 def _touching(env, rng, n=5):

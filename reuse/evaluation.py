@@ -11,6 +11,11 @@
 * Coverage: the exact area of the union of discs of radius 12.5 mm around the (dx, dy) of
   the salient effects so far (boundary arcs not inside another disc, integrated with Green's
   theorem), at the same ticks.
+
+Both are incremental over the ticks and give the values of a computation from scratch at every
+tick bit for bit (tested): e(t) keeps each goal's running nearest distance, and coverage keeps
+each disc's boundary integral, recomputing at a tick only the discs within 2 r of a new one
+that still have an uncovered arc (the others' arcs cannot change) and summing in the same order.
 """
 
 from __future__ import annotations
@@ -46,10 +51,6 @@ def test_goals(sensory_bounds, n: int = N_TEST_GOALS, seed: int = 0) -> np.ndarr
     return np.column_stack([xy, np.ones(int(n))])
 
 
-def _distances(goals: np.ndarray, effects: np.ndarray) -> np.ndarray:
-    return np.sqrt(((goals[:, None, :] - effects[None, :, :]) ** 2).sum(-1))  # (m, n)
-
-
 def nearest_neighbour_errors(effects, goals, ticks) -> tuple[np.ndarray, np.ndarray]:
     """(errors (len(ticks), m), neighbour rows (len(ticks), m)) of the NN test inverse model."""
     effects = np.asarray(effects, dtype=float)
@@ -59,12 +60,23 @@ def nearest_neighbour_errors(effects, goals, ticks) -> tuple[np.ndarray, np.ndar
         raise ReuseError(f"effects have shape {effects.shape}, expected (n, {goals.shape[1]})")
     if ticks.size and (ticks.min() < 1 or ticks.max() > len(effects)):
         raise ReuseError(f"evaluation ticks must lie in 1..{len(effects)}, got {ticks.min()}..{ticks.max()}")
-    d = _distances(goals, effects)
-    errors = np.empty((ticks.size, goals.shape[0]))
-    rows = np.empty((ticks.size, goals.shape[0]), dtype=np.int64)
+    m = goals.shape[0]
+    errors = np.empty((ticks.size, m))
+    rows = np.empty((ticks.size, m), dtype=np.int64)
+    best = np.full(m, np.inf)
+    best_row = np.zeros(m, dtype=np.int64)
+    done = 0
     for i, t in enumerate(ticks):
-        rows[i] = np.argmin(d[:, :t], axis=1)  # first row on ties
-        errors[i] = d[np.arange(goals.shape[0]), rows[i]]
+        if t > done:  # the new observations' block; first row on ties, as argmin over all
+            d = np.sqrt(((goals[:, None, :] - effects[None, done:t, :]) ** 2).sum(-1))
+            j = np.argmin(d, axis=1)
+            dj = d[np.arange(m), j]
+            better = dj < best
+            best[better], best_row[better] = dj[better], j[better] + done
+            done = t
+        elif t < done:
+            raise ReuseError(f"evaluation ticks must increase, got {ticks.tolist()}")
+        errors[i], rows[i] = best, best_row
     return errors, rows
 
 
@@ -82,47 +94,80 @@ def reexecute_errors(env, commands, goals, rows) -> np.ndarray:
     return out
 
 
-def _union_area(centres: np.ndarray, r: float) -> float:
+def _arc_integral(c: np.ndarray, i: int, r: float) -> tuple[float, bool]:
+    """Green's integral over the arcs of disc i (of the sorted distinct centres c) that lie in
+    no other disc, i.e. disc i's share of the union's area; and whether any such arc is left
+    (a disc covered all round stays covered as discs are added)."""
+    two_pi = 2.0 * np.pi
+    delta = c - c[i]
+    dist = np.hypot(delta[:, 0], delta[:, 1])
+    near = (dist < 2.0 * r) & (dist > 0)
+    if near.any():
+        phi = np.arctan2(delta[near, 1], delta[near, 0])
+        half = np.arccos(dist[near] / (2.0 * r))
+        lo = np.mod(phi - half, two_pi)
+        hi = lo + 2.0 * half
+        # covered intervals on [0, 2 pi): split the ones that wrap
+        wrap = hi > two_pi
+        lo = np.concatenate([lo, np.zeros(wrap.sum())])
+        hi = np.concatenate([np.minimum(hi, two_pi), hi[wrap] - two_pi])
+        order = np.argsort(lo)
+        lo, hi = lo[order], hi[order]
+        reach = np.maximum.accumulate(hi)
+        # uncovered gaps: before the first interval, between, after the last
+        starts = np.concatenate([[0.0], reach])
+        ends = np.concatenate([lo, [two_pi]])
+        keep = ends > starts
+        a, b = starts[keep], ends[keep]
+    else:
+        a, b = np.array([0.0]), np.array([two_pi])
+    cx, cy = c[i]
+    share = 0.5 * np.sum(r * r * (b - a) + cx * r * (np.sin(b) - np.sin(a)) - cy * r * (np.cos(b) - np.cos(a)))
+    return share, a.size > 0
+
+
+def union_area(centres, r: float) -> float:
     """Exact area of the union of discs of radius r (Green's theorem over uncovered arcs)."""
     c = np.unique(np.asarray(centres, dtype=float).reshape(-1, 2), axis=0)
-    if len(c) == 0:
-        return 0.0
-    total = 0.0
-    two_pi = 2.0 * np.pi
-    for i in range(len(c)):
-        delta = c - c[i]
-        dist = np.hypot(delta[:, 0], delta[:, 1])
-        near = (dist < 2.0 * r) & (dist > 0)
-        if near.any():
-            phi = np.arctan2(delta[near, 1], delta[near, 0])
-            half = np.arccos(dist[near] / (2.0 * r))
-            lo = np.mod(phi - half, two_pi)
-            hi = lo + 2.0 * half
-            # covered intervals on [0, 2 pi): split the ones that wrap
-            wrap = hi > two_pi
-            lo = np.concatenate([lo, np.zeros(wrap.sum())])
-            hi = np.concatenate([np.minimum(hi, two_pi), hi[wrap] - two_pi])
-            order = np.argsort(lo)
-            lo, hi = lo[order], hi[order]
-            reach = np.maximum.accumulate(hi)
-            # uncovered gaps: before the first interval, between, after the last
-            starts = np.concatenate([[0.0], reach])
-            ends = np.concatenate([lo, [two_pi]])
-            keep = ends > starts
-            a, b = starts[keep], ends[keep]
-        else:
-            a, b = np.array([0.0]), np.array([two_pi])
-        cx, cy = c[i]
-        total += 0.5 * np.sum(r * r * (b - a) + cx * r * (np.sin(b) - np.sin(a))
-                              - cy * r * (np.cos(b) - np.cos(a)))
-    return float(total)
+    shares = np.array([_arc_integral(c, i, r)[0] for i in range(len(c))])
+    return float(np.cumsum(shares)[-1]) if len(c) else 0.0
 
 
 def coverage(effects, ticks, radius_mm: float = COVERAGE_RADIUS_MM) -> np.ndarray:
     """Union area (mm^2) of discs around the salient (dx, dy) among the first t effects."""
     effects = np.asarray(effects, dtype=float)
+    r = float(radius_mm)
     salient = effects[:, 2] >= 0.5
-    return np.array([_union_area(effects[:t][salient[:t], :2], radius_mm) for t in np.asarray(ticks)])
+    seen: set = set()
+    centres = np.empty((0, 2))  # distinct centres so far, in order of arrival
+    shares = np.empty(0)  # each one's arc integral among the discs so far
+    uncovered = np.empty(0, dtype=bool)  # has it any arc outside the other discs?
+    out, done = [], 0
+    for t in np.asarray(ticks, dtype=np.int64):
+        if t < done:
+            raise ReuseError(f"evaluation ticks must increase, got {np.asarray(ticks).tolist()}")
+        new = []
+        for xy in effects[done:t][salient[done:t], :2]:
+            key = (float(xy[0]), float(xy[1]))
+            if key not in seen:
+                seen.add(key)
+                new.append(xy)
+        done = int(t)
+        if new:
+            new = np.array(new)
+            centres = np.concatenate([centres, new])
+            shares = np.concatenate([shares, np.zeros(len(new))])
+            uncovered = np.concatenate([uncovered, np.ones(len(new), dtype=bool)])
+            order = np.lexsort((centres[:, 1], centres[:, 0]))  # np.unique's row order
+            c = centres[order]
+            gap = np.hypot(c[:, None, 0] - new[None, :, 0], c[:, None, 1] - new[None, :, 1])
+            # the new discs, and their neighbours that still have an uncovered arc
+            for k in np.flatnonzero((gap < 2.0 * r).any(axis=1) & uncovered[order]):
+                shares[order[k]], uncovered[order[k]] = _arc_integral(c, k, r)
+            # the same sum, in the same order, as from scratch
+            total = float(np.cumsum(shares[order])[-1])
+        out.append(total if len(centres) else 0.0)
+    return np.array(out)
 
 
 def evaluate(effects, goals, ticks=None, radius_mm: float = COVERAGE_RADIUS_MM) -> dict:

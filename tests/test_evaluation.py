@@ -45,7 +45,7 @@ def test_error_is_the_nearest_neighbour_distance_and_never_increases(rng):
 
 def test_coverage_is_exact_for_known_shapes(rng):
     r = 12.5
-    area = ev._union_area
+    area = ev.union_area
     assert area(np.empty((0, 2)), r) == 0.0
     assert area(np.array([[3.0, -4.0]]), r) == pytest.approx(np.pi * r * r, rel=1e-12)
     assert area(np.array([[0.0, 0.0], [0.0, 0.0]]), r) == pytest.approx(np.pi * r * r, rel=1e-12)
@@ -62,6 +62,78 @@ def test_coverage_is_exact_for_known_shapes(rng):
     for x, y in c:
         inside |= (gx - x) ** 2 + (gy - y) ** 2 <= r * r
     assert area(c, r) == pytest.approx(inside.sum() * h * h, rel=2e-3)
+
+
+def _reference_union_area(centres, r):
+    """The coverage of every tick computed from scratch: the evaluation's first implementation."""
+    c = np.unique(np.asarray(centres, dtype=float).reshape(-1, 2), axis=0)
+    if len(c) == 0:
+        return 0.0
+    total = 0.0
+    two_pi = 2.0 * np.pi
+    for i in range(len(c)):
+        delta = c - c[i]
+        dist = np.hypot(delta[:, 0], delta[:, 1])
+        near = (dist < 2.0 * r) & (dist > 0)
+        if near.any():
+            phi = np.arctan2(delta[near, 1], delta[near, 0])
+            half = np.arccos(dist[near] / (2.0 * r))
+            lo = np.mod(phi - half, two_pi)
+            hi = lo + 2.0 * half
+            wrap = hi > two_pi
+            lo = np.concatenate([lo, np.zeros(wrap.sum())])
+            hi = np.concatenate([np.minimum(hi, two_pi), hi[wrap] - two_pi])
+            order = np.argsort(lo)
+            lo, hi = lo[order], hi[order]
+            reach = np.maximum.accumulate(hi)
+            starts = np.concatenate([[0.0], reach])
+            ends = np.concatenate([lo, [two_pi]])
+            keep = ends > starts
+            a, b = starts[keep], ends[keep]
+        else:
+            a, b = np.array([0.0]), np.array([two_pi])
+        cx, cy = c[i]
+        total += 0.5 * np.sum(r * r * (b - a) + cx * r * (np.sin(b) - np.sin(a))
+                              - cy * r * (np.cos(b) - np.cos(a)))
+    return float(total)
+
+
+def _reference_nearest_errors(effects, goals, ticks):
+    d = np.sqrt(((goals[:, None, :] - effects[None, :, :]) ** 2).sum(-1))
+    rows = np.array([np.argmin(d[:, :t], axis=1) for t in ticks])
+    return np.take_along_axis(d, rows.T, axis=1).T, rows
+
+
+def _clustered_effects(rng, n):
+    """Salient effects clustered near the origin (as pushes are), with repeats and null rows."""
+    effects = np.zeros((n, 3))
+    sal = rng.random(n) < 0.5
+    xy = rng.normal(0.0, 20.0, (n, 2)) * rng.choice([0.2, 1.0, 4.0], size=(n, 1))
+    xy[rng.random(n) < 0.05] = xy[0]  # exact repeats
+    effects[sal] = np.column_stack([xy[sal], np.ones(sal.sum())])
+    return effects
+
+
+@pytest.mark.parametrize("n", [1, 60, 700])
+def test_incremental_evaluation_equals_from_scratch_bit_for_bit(rng, n):
+    effects = _clustered_effects(rng, n)
+    ticks = ev.evaluation_ticks(n)
+    sal = effects[:, 2] >= 0.5
+    scratch = [_reference_union_area(effects[:t][sal[:t], :2], 12.5) for t in ticks]
+    np.testing.assert_array_equal(ev.coverage(effects, ticks), scratch)
+    goals = ev.test_goals(S, 150, 2)
+    errors, rows = ev.nearest_neighbour_errors(effects, goals, ticks)
+    ref_errors, ref_rows = _reference_nearest_errors(effects, goals, ticks)
+    np.testing.assert_array_equal(rows, ref_rows)
+    np.testing.assert_array_equal(errors, ref_errors)
+
+
+def test_ticks_must_increase():
+    effects = np.ones((10, 3))
+    with pytest.raises(ev.ReuseError, match="must increase"):
+        ev.coverage(effects, [5, 3])
+    with pytest.raises(ev.ReuseError, match="must increase"):
+        ev.nearest_neighbour_errors(effects, ev.test_goals(S, 5, 0), [5, 3])
 
 
 def test_coverage_counts_only_salient_effects():

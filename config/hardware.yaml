@@ -6,13 +6,11 @@ bus:
   baud_rate: 1000000
   protocol: 1.0
   packet_timeout_ms: null     # null: dynamixel-sdk's own (~34 ms incl. 2 x 16 ms USB latency timer)
-servos:
-  ids: [1, 2, 3, 4, 5, 6]     # joint 1 (base) .. joint 6 (tip)
-  models: [64, 64, 64, 28, 28, 28]
+servos:                       # per joint, base to tip; the servo IDs and models are reuse/robot.py's
   # ticks = 512 + zero_offset + direction * command_deg * 1023 / 300 (see docs/hardware.md)
   zero_offsets_ticks: [0, 0, 0, 0, 0, 0]
   directions: [1, 1, 1, 1, 1, 1]
-  # joint ranges (110, 99, 99, 120, 99, 99) deg +/- 3 deg; also written as the servo angle limits
+  # the joint ranges of reuse/robot.py +/- 3 deg; also written as the servo angle limits
   soft_limits_deg: [[-113, 113], [-102, 102], [-102, 102], [-123, 123], [-102, 102], [-102, 102]]
   torque_limit_pct: [50, 50, 50, 70, 50, 50]
   compliance_margin: 1        # ticks, both directions

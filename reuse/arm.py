@@ -1,8 +1,9 @@
 """The 6-joint "stem" arm: DH forward kinematics and box self-collision (docs/method.md section 3).
 
-Everything is vectorised over samples. Each DH row (d, theta, r, alpha) is composed as
-TransZ(d) RotZ(theta) TransX(r) RotX(alpha). The link geometry is one box per non-zero
-d or r segment of a row; the box moves with that row's joint.
+The DH table, joint signs and servo models are reuse/robot.py's. Everything is vectorised over
+samples. Each DH row (d, theta, r, alpha) is composed as TransZ(d) RotZ(theta) TransX(r)
+RotX(alpha). The link geometry is one box per non-zero d or r segment of a row; the box moves
+with that row's joint.
 """
 
 from __future__ import annotations
@@ -11,22 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# Link lengths in mm (docs/method.md section 3).
-A, B, C, D, E, F, G = 25.0, 56.0, 83.0, 80.0, 68.0, 67.0, 78.0
-# (d, theta offset, r, alpha) for the fixed row and joints 1..6.
-DH_ROWS = np.array([
-    (A, 0.0, 0.0, 0.0),
-    (B, 0.0, 0.0, -np.pi / 2),
-    (0.0, -np.pi / 2, C, 0.0),
-    (0.0, np.pi / 2, 0.0, np.pi / 2),
-    (D, 0.0, E, np.pi / 2),
-    (0.0, 0.0, F, 0.0),
-    (0.0, 0.0, G, 0.0),
-])
-JOINT_SIGNS = np.array([1.0, -1.0, -1.0, 1.0, 1.0, 1.0])
-MOTOR_MODELS = ("RX-64", "RX-64", "RX-64", "RX-28", "RX-28", "RX-28")
-# Box cross-sections (mm), of the order of the servo bodies: RX-64 ~40x41, RX-28 ~36x36.
-SEGMENT_WIDTHS = {"RX-64": 40.0, "RX-28": 34.0}
+from .robot import DH_ROWS, JOINT_SIGNS, LINK_WIDTH_MM, SERVO_MODELS  # the one robot description
 
 
 def model_angles(q_deg: np.ndarray) -> np.ndarray:
@@ -141,7 +127,7 @@ def segments() -> list[Segment]:
     before RotZ along the same axis); an r-segment starts there."""
     out = []
     for i, (d, _, r, _) in enumerate(DH_ROWS):
-        width = SEGMENT_WIDTHS[MOTOR_MODELS[max(i - 1, 0)]]
+        width = LINK_WIDTH_MM[SERVO_MODELS[max(i - 1, 0)]]  # the base row: joint 1's servo
         if d:
             out.append(Segment(i, 2, -d, d, width))
         if r:

@@ -14,11 +14,10 @@ import numpy as np
 from scipy.signal import lfilter
 
 from .errors import CommandError
+from .robot import JOINT_RANGES_DEG, N_JOINTS  # the one robot description
 
-N_JOINTS = 6
 N_BASIS = 2
 MOTOR_DIM = N_JOINTS * 2 * N_BASIS + N_BASIS  # 26
-JOINT_RANGES_DEG = np.array([110.0, 99.0, 99.0, 120.0, 99.0, 99.0])
 SLOPE_OFFSET_BOUND = 400.0
 WIDTH_BOUNDS = (0.05, 1.0)
 

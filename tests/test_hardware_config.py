@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 import yaml
 
+from reuse import robot
 from reuse.dmp import JOINT_RANGES_DEG
+from reuse.hardware import control_table as ct
 from reuse.errors import ConfigError
 from reuse.hardware.config import DEFAULT_PATH, load_config, validate
 
@@ -28,6 +30,20 @@ def test_shipped_config_is_the_paper_setup(raw):
     assert validate(raw).raw == cfg.raw  # the file says nothing the defaults would not
 
 
+def test_servo_ids_and_models_are_the_robot_description():
+    """One robot description: the config, the driver's model check and the emulator's default
+    arm all take IDs and models from reuse/robot.py, and its models have a control table."""
+    from reuse.hardware.emulator import ServoBus
+
+    cfg = load_config()
+    assert cfg.ids == [j.servo_id for j in robot.JOINTS] and len(set(cfg.ids)) == robot.N_JOINTS
+    assert [ct.MODELS[m].name for m in cfg.models] == [j.servo_model for j in robot.JOINTS]
+    assert set(robot.LINK_WIDTH_MM) == set(ct.MODEL_NUMBERS)
+    bus = ServoBus.arm()
+    assert [(s.id, s.model.number) for s in bus.servos] == list(zip(cfg.ids, cfg.models))
+    np.testing.assert_array_equal(JOINT_RANGES_DEG, [j.range_deg for j in robot.JOINTS])
+
+
 def set_key(raw, dotted, value):
     out = copy.deepcopy(raw)
     node = out
@@ -39,8 +55,9 @@ def set_key(raw, dotted, value):
 
 
 @pytest.mark.parametrize("key, value, message", [
-    ("servos.models", [64, 64, 64, 28, 28, 12], r"key 'servos.models\[5\]' is 12, expected 64 \(RX-64\) or 28"),
-    ("servos.ids", [1, 2, 3, 4, 5, 5], r"key 'servos.ids' .* expected six distinct IDs"),
+    ("servos.models", [64, 64, 64, 28, 28, 12], r"key 'servos.models' is no longer a hardware setting: the servo "
+                                                r"models of each joint are the robot description's \(reuse/robot.py"),
+    ("servos.ids", [1, 2, 3, 4, 5, 5], r"key 'servos.ids' is no longer a hardware setting: the servo IDs"),
     ("servos.zero_offsets_ticks", [0, 0, 0, "x", 0, 0], r"key 'servos.zero_offsets_ticks\[3\]' is 'x'"),
     ("servos.zero_offsets_ticks", [0, 0, 0, 0, 0, 300],
      r"key 'servos.soft_limits_deg\[5\]' .* map inside 0..1023 ticks with zero offset 300"),

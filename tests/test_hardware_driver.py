@@ -104,7 +104,7 @@ def test_wrong_model_is_named(config):
     bus = ServoBus.arm(models=(64, 64, 64, 64, 28, 28))
     with BusEmulator(bus) as emu:
         with pytest.raises(HardwareError, match=r"servo 4 \(joint 4\) reports model number 64, expected 28 "
-                                                r"\(RX-28\) per servos.models\[3\]"):
+                                                r"\(RX-28\) per the robot description \(reuse/robot.py\)$"):
             ArmDriver(config, port=emu.port, packet_timeout_ms=TEST_TIMEOUT_MS).open()
 
 

@@ -12,10 +12,10 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "emulate-bus", help="serve six emulated RX servos on a pseudo-terminal and print its path",
         description="Start a byte-level emulation of the arm's Dynamixel Protocol 1.0 bus (IDs and models "
-                    "from the hardware config) on a pseudo-terminal; print its device path, then serve "
+                    "from the robot description) on a pseudo-terminal; print its device path, then serve "
                     "until Ctrl-C. Point `reuse explore --backend hardware --port PATH` at it.")
-    p.add_argument("--hardware-config", default=None, help="hardware YAML for IDs, models and zero offsets "
-                   "(default config/hardware.yaml)")
+    p.add_argument("--hardware-config", default=None, help="hardware YAML for the baud rate and zero offsets "
+                   "(default config/hardware.yaml); the IDs and models are reuse/robot.py's")
     p.add_argument("--link", default=None, help="also create this symlink to the device (e.g. /tmp/reuse-bus)")
     p.add_argument("--noise-ticks", type=float, default=0.0, help="uniform potentiometer noise on present "
                    "position reads, in ticks (default 0)")

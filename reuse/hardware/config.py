@@ -17,7 +17,7 @@ import numpy as np
 import yaml
 
 from . import control_table as ct
-from ..dmp import JOINT_RANGES_DEG
+from .. import robot
 from ..errors import ConfigError
 
 DEFAULT_PATH = Path(__file__).resolve().parents[2] / "config" / "hardware.yaml"
@@ -26,13 +26,11 @@ CAPTURE_SOURCES = ("fk", "natnet", "motive-csv")
 
 DEFAULTS = {
     "bus": {"port": "/dev/ttyUSB0", "baud_rate": 1000000, "protocol": 1.0, "packet_timeout_ms": None},
-    "servos": {
-        "ids": [1, 2, 3, 4, 5, 6],
-        "models": [64, 64, 64, 28, 28, 28],
-        "zero_offsets_ticks": [0, 0, 0, 0, 0, 0],
-        "directions": [1, 1, 1, 1, 1, 1],
+    "servos": {  # IDs and models are the robot description's (reuse/robot.py)
+        "zero_offsets_ticks": [0] * robot.N_JOINTS,
+        "directions": [1] * robot.N_JOINTS,
         "soft_limits_deg": [[-r - SOFT_LIMIT_MARGIN_DEG, r + SOFT_LIMIT_MARGIN_DEG]
-                            for r in JOINT_RANGES_DEG.tolist()],
+                            for r in robot.JOINT_RANGES_DEG.tolist()],
         "torque_limit_pct": [50, 50, 50, 70, 50, 50],
         "compliance_margin": 1,
         "compliance_slope": 32,
@@ -69,6 +67,9 @@ DEFAULTS = {
 }
 
 
+MOVED_TO_ROBOT = {"servos.ids": "IDs", "servos.models": "models"}
+
+
 class _Checker:
     def __init__(self, source: str):
         self.source = source
@@ -83,6 +84,10 @@ class _Checker:
         out = copy.deepcopy(defaults)
         for key, value in data.items():
             path = f"{prefix}.{key}" if prefix else str(key)
+            if path in MOVED_TO_ROBOT:
+                raise ConfigError(f"{self.source}: key '{path}' is no longer a hardware setting: the servo "
+                                  f"{MOVED_TO_ROBOT[path]} of each joint are the robot description's "
+                                  f"(reuse/robot.py, JOINTS)")
             if key not in defaults:
                 raise ConfigError(f"{self.source}: unknown key '{path}', expected one of "
                                   f"{', '.join(sorted(defaults))}")
@@ -139,11 +144,13 @@ class HardwareConfig:
 
     @property
     def ids(self) -> list[int]:
-        return self.raw["servos"]["ids"]
+        """Bus ID of each joint's servo, base to tip (the robot description's)."""
+        return list(robot.SERVO_IDS)
 
     @property
     def models(self) -> list[int]:
-        return self.raw["servos"]["models"]
+        """Model number of each joint's servo (the robot description's)."""
+        return ct.model_numbers(robot.SERVO_MODELS)
 
     @property
     def joint_map(self) -> ct.JointMap:
@@ -202,14 +209,7 @@ def validate(data: dict | None, source: str = "hardware config") -> HardwareConf
     if bus["packet_timeout_ms"] is not None:
         bus["packet_timeout_ms"] = c.number("bus.packet_timeout_ms", bus["packet_timeout_ms"], 1, 10000)
 
-    n = 6
-    servos["ids"] = ids = c.vector("servos.ids", servos["ids"], n, lo=0, hi=253, integer=True)
-    if len(set(ids)) != n:
-        c.fail("servos.ids", ids, "six distinct IDs")
-    servos["models"] = c.vector("servos.models", servos["models"], n, integer=True, lo=0, hi=65535)
-    for i, m in enumerate(servos["models"]):
-        if m not in ct.MODELS:
-            c.fail(f"servos.models[{i}]", m, "64 (RX-64) or 28 (RX-28)")
+    n = robot.N_JOINTS
     servos["zero_offsets_ticks"] = c.vector("servos.zero_offsets_ticks", servos["zero_offsets_ticks"], n,
                                             lo=-511, hi=511, integer=True)
     servos["directions"] = c.vector("servos.directions", servos["directions"], n, lo=-1, hi=1, integer=True)

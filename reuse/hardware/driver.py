@@ -122,7 +122,7 @@ class ArmDriver:
             if model != expected[j]:
                 name = ct.MODELS[expected[j]].name
                 raise HardwareError(f"servo {servo_id} (joint {j + 1}) reports model number {model}, expected "
-                                    f"{expected[j]} ({name}) per servos.models[{j}] in {self.config.source}")
+                                    f"{expected[j]} ({name}) per the robot description (reuse/robot.py)")
             self.models.append(model)
 
     def configure(self) -> None:

@@ -401,3 +401,18 @@ def test_a_bus_that_disappears_mid_run_is_one_line(emulator, tmp_path):
     assert "the bus (or its emulator) is gone; torque not confirmed off on servos [1, 2, 3, 4, 5, 6]" in lines[0]
     [record] = journal_records(journal)
     assert record["status"] == "fault" and record["error"] == lines[0][len("error: "):]
+
+
+@pytest.mark.slow
+def test_an_instruction_garbled_twice_stops_a_hardware_run(emulator, tmp_path):
+    """`--fault garble:3x2`: the retry is garbled too, so the run stops with the driver's one
+    line (exit 2), the torque off and the interaction journalled as a fault."""
+    proc, journal = explore_on(emulator, tmp_path)
+    emulator.inject(Fault("garble", 3, count=2, after=20))
+    assert proc.wait(timeout=60) == 2
+    lines = proc.stderr.read().strip().splitlines()
+    assert lines == ["error: servo 3 (joint 3): servo saw a corrupt instruction (checksum error bit) reading "
+                     f"present position on {emulator.port}, after 1 retry; torque switched off on all servos"]
+    assert not any(torques(emulator))
+    [record] = journal_records(journal)
+    assert record["status"] == "fault" and record["stats"]["servo_checksum"] == 2

@@ -23,11 +23,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from scipy.optimize import minimize
 
 from ..errors import ReuseError
-from .lwlr import LWLRForwardModel
+
+if TYPE_CHECKING:  # scipy loads when a run needs it: the CLI reads the defaults below for every stage
+    from .lwlr import LWLRForwardModel
 
 GRADIENTS = ("analytic", "finite-difference")
 OBJECTIVES = ("squared", "norm")
@@ -101,6 +104,8 @@ class LBFGSBInverse:
         if model.n == 0:
             raise ReuseError("inverse model has no observations")
         start = model.X_normalised[nearest_effect_index(model.Y, goal)].copy()
+        from scipy.optimize import minimize
+
         res = minimize(
             self._objective(goal), start, jac=self.gradient == "analytic", method="L-BFGS-B",
             bounds=[(0.0, 1.0)] * model.dim,

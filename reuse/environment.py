@@ -5,9 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 from . import arm, dmp
+from .profiling import timed_function
 from .scene import scene_for
 from .task import Task
 
@@ -26,7 +26,10 @@ class Recording:
     first_contact_time_s: float | None = None
     object_quat: np.ndarray | None = None  # (T, 4) xyzw; not part of the trajectory file
 
-    def to_frame(self) -> pd.DataFrame:
+    def to_frame(self):
+        """The trajectory as a pandas DataFrame (pandas loads here: runs never need it)."""
+        import pandas as pd
+
         data = np.column_stack([self.time_s, self.q_deg, self.marker_mm, self.object_mm])
         return pd.DataFrame(data, columns=TRAJECTORY_COLUMNS)
 
@@ -62,6 +65,7 @@ class SimEnvironment:
         self.sensory_bounds = np.array(task.sensory_bounds, dtype=float)
         self.scene = scene_for(task)
 
+    @timed_function("episode")
     def execute(self, command, record: bool = False) -> Outcome:
         x = dmp.check_command(command, self.motor_bounds)
         time_s, q, marker, truncation = marker_path(x, self.dmp_params)

@@ -25,6 +25,7 @@ import hashlib
 import numpy as np
 
 from .errors import ReuseError
+from .profiling import timed_function
 
 N_TEST_GOALS = 150
 COVERAGE_RADIUS_MM = 12.5
@@ -170,6 +171,7 @@ def coverage(effects, ticks, radius_mm: float = COVERAGE_RADIUS_MM) -> np.ndarra
     return np.array(out)
 
 
+@timed_function("evaluation")
 def evaluate(effects, goals, ticks=None, radius_mm: float = COVERAGE_RADIUS_MM) -> dict:
     """{"t", "error_mean", "error_median", "coverage_mm2", "rows"} for one run's effects."""
     effects = np.asarray(effects, dtype=float)

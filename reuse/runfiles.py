@@ -28,6 +28,7 @@ import pyarrow.parquet as pq
 from . import __version__
 from .atomic import atomic_path
 from .errors import RunFileError
+from .profiling import timed_function
 
 # run 2 added the forward model's prediction for goal-babbling commands (pred_dx, pred_dy,
 # pred_saliency); a version-1 run file reads with those all null
@@ -160,6 +161,7 @@ def run_table(steps: list[Step], motor_dim: int, marker_paths: bool = False) -> 
     return pa.table(cols)
 
 
+@timed_function("parquet_io")
 def write_run(steps: list[Step], path, meta: dict, motor_dim: int, marker_paths: bool = False) -> Path:
     return _write(run_table(steps, motor_dim, marker_paths), meta, path)
 
@@ -254,6 +256,7 @@ def _motor_dim(path, table: pa.Table, expected: int | None) -> int:
     return dim
 
 
+@timed_function("parquet_io")
 def read_run(path, motor_dim: int | None = None) -> Loaded:
     """Validated run file; ``columns`` holds commands (n, d), effects (n, 3), goals, etc."""
     table, meta = _open(path, "run")
@@ -325,6 +328,7 @@ def _predictions(path, table: pa.Table, meta: dict, strategy, is_goal) -> np.nda
     return pred
 
 
+@timed_function("parquet_io")
 def read_steps(path, motor_dim: int | None = None) -> list[Step]:
     """Run file back to Step records (marker paths included when present)."""
     run = read_run(path, motor_dim)
@@ -344,6 +348,7 @@ def read_steps(path, motor_dim: int | None = None) -> list[Step]:
 
 # -- bins -----------------------------------------------------------------------------------
 
+@timed_function("parquet_io")
 def write_bins(bin_id, cells, source_row, commands, path, meta: dict) -> Path:
     commands = np.asarray(commands, float)
     cells = np.asarray(cells, np.int64).reshape(-1, 3)
@@ -356,6 +361,7 @@ def write_bins(bin_id, cells, source_row, commands, path, meta: dict) -> Path:
     return _write(pa.table(cols), meta, path)
 
 
+@timed_function("parquet_io")
 def read_bins(path, motor_dim: int | None = None) -> Loaded:
     table, meta = _open(path, "bins")
     dim = _motor_dim(path, table, motor_dim)
@@ -377,6 +383,7 @@ def read_bins(path, motor_dim: int | None = None) -> Loaded:
 
 # -- evaluation -----------------------------------------------------------------------------
 
+@timed_function("parquet_io")
 def write_evaluation(t, error_mean, error_median, coverage_mm2, path, meta: dict) -> Path:
     if "test_goals" not in meta:
         raise ValueError("evaluation metadata needs test_goals")
@@ -389,6 +396,7 @@ def write_evaluation(t, error_mean, error_median, coverage_mm2, path, meta: dict
     return _write(table, meta, path)
 
 
+@timed_function("parquet_io")
 def read_evaluation(path) -> Loaded:
     table, meta = _open(path, "evaluation")
     cols = {"t": _column(path, table, "t", "int")}

@@ -6,7 +6,7 @@ import argparse
 import importlib
 import sys
 
-from .. import __version__
+from .. import __version__, profiling
 from ..errors import ReuseError
 
 SUBCOMMAND_MODULES = ("episode", "learning", "hardware", "provenance")
@@ -33,6 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    profiling.start()  # opt-in CPU accounting (REUSE_PROFILE_DIR); a no-op otherwise
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import ReuseError
+from ..profiling import timed_function
 
 if TYPE_CHECKING:  # scipy loads when a run needs it: the CLI reads the defaults below for every stage
     from .lwlr import LWLRForwardModel
@@ -114,6 +115,7 @@ class LBFGSBInverse:
         self.last_result = res
         return np.clip(res.x, 0.0, 1.0)
 
+    @timed_function("inverse")
     def infer(self, goal) -> np.ndarray:
         """Raw motor command (d,) expected to produce ``goal``."""
         return self.model.denormalise(self.infer_normalised(goal))

@@ -53,7 +53,7 @@ class ServoError(HardwareError):
                          f"(status error byte 0x{error:02x}){where}; torque switched off on all servos")
 
 
-class _Port(PortHandler):
+class BusPort(PortHandler):
     """dynamixel-sdk's PortHandler, waiting in select() instead of spinning on a zero-timeout
     read (keeps a CPU free on small machines), with an optional lower bound on the packet
     timeout (tests widen it so a loaded machine cannot fake a dropped reply)."""

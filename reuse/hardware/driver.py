@@ -23,7 +23,7 @@ import numpy as np
 from dynamixel_sdk import COMM_RX_CORRUPT, COMM_RX_TIMEOUT, COMM_SUCCESS, GroupSyncWrite, PacketHandler
 
 from . import control_table as ct
-from .bus import BusError, HardwareError, PortFailure, ServoError, _Port, usb_latency_timer_ms
+from .bus import BusError, BusPort, HardwareError, PortFailure, ServoError, usb_latency_timer_ms
 from .config import HardwareConfig
 from .joint_log import JointLog, speed_profile
 from .realtime import RealTimeSlots, StopSignals, Terminated
@@ -46,7 +46,7 @@ class ArmDriver:
         self.config = config.with_port(port)
         self.port_name = self.config.port
         timeout = packet_timeout_ms if packet_timeout_ms is not None else self.config.packet_timeout_ms
-        self.port = _Port(self.port_name, timeout)
+        self.port = BusPort(self.port_name, timeout)
         self.ph = PacketHandler(PROTOCOL)
         self.ids = list(self.config.ids)
         self.jm = self.config.joint_map

@@ -312,6 +312,23 @@ def test_a_vanished_bus_is_one_line_naming_the_servos_left_unconfirmed(config):
     assert not d.is_open
 
 
+@pytest.mark.slow
+def test_a_servo_that_falls_silent_is_named_and_the_others_go_limp(emulator, driver):
+    """Servo 6 drops off the chain mid-move (a broken cable): the stop says that its torque
+    could not be confirmed off, and every servo that still answers is off."""
+    def unplug_servo_6():
+        with emulator.lock:
+            emulator.bus.servos = [s for s in emulator.bus.servos if s.id != 6]
+
+    threading.Timer(0.3, unplug_servo_6).start()
+    with pytest.raises(BusError, match=r"^servo 6 \(joint 6\): no status packet \(timeout\) reading present "
+                                       r"position .* after 1 retry; torque not confirmed off on servos \[6\] "
+                                       r"\(no answer\): they may still hold their pose, cut servo power$"):
+        driver.play(*sweep(2.0))
+    assert [s["id"] for s in emulator.snapshot()] == [1, 2, 3, 4, 5]
+    assert not any(torques(emulator))
+
+
 def test_torque_off_is_not_cut_short_by_a_signal(emulator, driver, monkeypatch):
     """A Ctrl-C that arrives while the torque is being switched off is delivered after it."""
     if signal.getsignal(signal.SIGINT) != driver.signals._handler:

@@ -31,7 +31,8 @@ def usb_latency_timer_ms(port_name: str) -> int | None:
 
 
 class HardwareError(ReuseError):
-    """The arm or its bus failed; the torque is already off when this is raised."""
+    """The arm or its bus failed. Raised by the driver after the torque is switched off, with
+    the servos that could not be confirmed off named in the message."""
 
 
 class BusError(HardwareError):
@@ -50,7 +51,7 @@ class ServoError(HardwareError):
         self.bits = ct.error_names(error)
         where = f" {context}" if context else ""
         super().__init__(f"servo {servo_id} (joint {joint}) reported {' + '.join(self.bits)} error "
-                         f"(status error byte 0x{error:02x}){where}; torque switched off on all servos")
+                         f"(status error byte 0x{error:02x}){where}")
 
 
 class BusPort(PortHandler):

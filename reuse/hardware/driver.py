@@ -169,7 +169,7 @@ class ArmDriver:
                 result = COMM_RX_CORRUPT
             problem = self._count(result, attempt, result == COMM_SUCCESS)
         self._fail(BusError(f"servo {servo_id} (joint {self._joint(servo_id)}): {problem} reading {what} "
-                            f"on {self.port_name}, after 1 retry; torque switched off on all servos"))
+                            f"on {self.port_name}, after 1 retry"))
 
     def _write(self, servo_id: int, addr: int, data: bytes) -> None:
         if self.level < 2:
@@ -184,7 +184,7 @@ class ArmDriver:
                 return
             problem = self._count(result, attempt, result == COMM_SUCCESS)
         self._fail(BusError(f"servo {servo_id} (joint {self._joint(servo_id)}): {problem} writing address {addr} "
-                            f"on {self.port_name}, after 1 retry; torque switched off on all servos"))
+                            f"on {self.port_name}, after 1 retry"))
 
     def _ensure(self, servo_id: int, addr: int, length: int, value: int) -> None:
         """Write an EEPROM value only when it differs (EEPROM cells wear out)."""
@@ -192,7 +192,8 @@ class ArmDriver:
             self._write(servo_id, addr, bytes([value & 0xFF, value >> 8][:length]))
 
     def _fail(self, error: HardwareError):
-        self.torque_off()
+        """Torque off, then raise `error` saying where the torque is off."""
+        error.args = (f"{error}; {_torque_report(self.torque_off())}",)
         raise error
 
     # -- torque -------------------------------------------------------------------------
@@ -258,8 +259,7 @@ class ArmDriver:
                 self._sync.addParam(servo_id, data)
         result = self._sync.txPacket()
         if result != COMM_SUCCESS:
-            self._fail(BusError(f"{self.port_name}: sync write failed ({self.ph.getTxRxResult(result)}); "
-                                f"torque switched off on all servos"))
+            self._fail(BusError(f"{self.port_name}: sync write failed ({self.ph.getTxRxResult(result)})"))
 
     def clamp(self, q_deg: np.ndarray) -> tuple[np.ndarray, int]:
         q = np.clip(q_deg, self.soft[:, 0], self.soft[:, 1])
@@ -291,7 +291,7 @@ class ArmDriver:
             self.move_to(q[0])
             log = self._run(q)
         except PortFailure as exc:
-            raise PortFailure(f"{exc}; {_torque_report(self.torque_off())}") from None
+            self._fail(PortFailure(str(exc)))
         except BaseException:  # HardwareError already switched it off; signals and bugs must too
             self.torque_off()
             raise
@@ -347,7 +347,7 @@ class ArmDriver:
                     self._fail(HardwareError(
                         f"servo {self.ids[j]} (joint {j + 1}) is {err[j]:.1f} deg from its command at "
                         f"t = {k * period:.2f} s, more than control.max_following_error_deg = {limit:g} for "
-                        f"{window:g} s: blocked or overloaded arm; torque switched off on all servos"))
+                        f"{window:g} s: blocked or overloaded arm"))
             played += 1
         t0 = slots.t0
         idx = index[:played]

@@ -44,6 +44,23 @@ def test_servo_ids_and_models_are_the_robot_description():
     np.testing.assert_array_equal(JOINT_RANGES_DEG, [j.range_deg for j in robot.JOINTS])
 
 
+def test_the_docs_state_the_robot_description_as_the_code_has_it():
+    """docs/method.md and docs/hardware.md quote the ranges, signs and control-table addresses:
+    checked against reuse/robot.py and the control table, so the prose cannot drift."""
+    docs = Path(__file__).resolve().parent.parent / "docs"
+    method, hardware = (docs / "method.md").read_text(), (docs / "hardware.md").read_text()
+    ranges = ", ".join(f"{r:g}" for r in robot.JOINT_RANGES_DEG)
+    signs = ", ".join(f"{s:+g}" for s in robot.JOINT_SIGNS)
+    assert f"({ranges})° for joints 1-6" in method and f"joint ranges ({ranges}) deg" in hardware
+    assert f"signs ({signs})" in method and f"signs {signs}" in hardware
+    addresses = {"torque enable": ct.TORQUE_ENABLE, "goal position": ct.GOAL_POSITION,
+                 "moving speed": ct.MOVING_SPEED, "torque limit": ct.TORQUE_LIMIT,
+                 "present position": ct.PRESENT_POSITION, "speed": ct.PRESENT_SPEED, "load": ct.PRESENT_LOAD,
+                 "voltage": ct.PRESENT_VOLTAGE, "temperature": ct.PRESENT_TEMPERATURE}
+    row = next(line for line in method.splitlines() if line.startswith("| control table |"))
+    assert row.split("|")[2].strip() == ", ".join(f"{name} {addr}" for name, addr in addresses.items())
+
+
 def set_key(raw, dotted, value):
     out = copy.deepcopy(raw)
     node = out

@@ -12,7 +12,7 @@ import pytest
 
 from reuse import runfiles as rf
 from reuse.environment import marker_path
-from tests.test_workflow_helpers import REPO, dry_run_jobs, make_workdir, snakemake
+from tests.workflow_support import REPO, dry_run_jobs, make_workdir, snakemake
 
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
 BALL = {"shape": "ball", "size_mm": 25.0, "position_mm": [245.0, 0.0], "mass_kg": 0.05}

@@ -4,7 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from tests.test_workflow_helpers import REPO, make_workdir
+from tests.workflow_support import REPO, make_workdir
 
 
 def test_snakemake_lint_is_clean(tmp_path):

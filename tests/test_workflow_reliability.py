@@ -10,7 +10,7 @@ import time
 import pytest
 
 from reuse.runfiles import read_bins, read_evaluation, read_run
-from tests.test_workflow_helpers import MICRO, REPO, SNAKEFILE, configfiles, dry_run_jobs, make_workdir, snakemake
+from tests.workflow_support import MICRO, REPO, SNAKEFILE, configfiles, dry_run_jobs, make_workdir, snakemake
 
 READERS = {"explore": read_run, "reuse": read_run, "transfer": read_bins, "evaluate": read_evaluation}
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.test_workflow_helpers import MICRO, REPO, configfiles, make_workdir, outputs, parquet_content, snakemake
+from tests.workflow_support import MICRO, REPO, configfiles, make_workdir, outputs, parquet_content, snakemake
 
 SCRIPT = REPO / "workflow/slurm/local_cluster.sh"
 STATE = Path(os.environ.get("REUSE_SLURM_DIR", "/tmp/reuse-slurm"))

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from tests.test_workflow_helpers import REPO, dry_run_jobs, make_workdir, snakemake
+from tests.workflow_support import REPO, dry_run_jobs, make_workdir, snakemake
 
 ISSUE_SWEEP = {"enabled": True, "repetitions": 2, "pairs": [{"source": "cube", "target": "ball"}],
                "p_transfer": [0.25, 0.5, 1.0], "k_boot": [100, 300], "grid": [10, 20, 40]}

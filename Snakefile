@@ -1,12 +1,10 @@
-# The paper's simulation experiments (docs/method.md section 6): EXPLORE -> TRANSFER bins -> REUSE ->
-# nearest-neighbour evaluation -> figures. `snakemake -j2 all`; see docs/workflow.md.
+# The paper's simulation experiments (docs/method.md section 6): EXPLORE -> TRANSFER bins ->
+# REUSE -> nearest-neighbour evaluation -> figures. `snakemake -j2 all`; see docs/workflow.md.
+# The config files (config/config.yaml, then each --configfile) are read by common.smk.
 
 from snakemake.utils import min_version
 
 min_version("9.0")
-
-
-configfile: "config/config.yaml"
 
 
 include: "workflow/rules/common.smk"
@@ -29,10 +27,10 @@ localrules:
 rule all:
     default_target: True
     input:
-        FIGURES,
-        SWEEP_TARGETS if SWEEP["enabled"] else [],
+        L.figures(),
+        SWEEP.targets() if SWEEP.enabled else [],
 
 
 rule sweep:
     input:
-        SWEEP_TARGETS,
+        SWEEP.targets(),

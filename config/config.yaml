@@ -2,6 +2,8 @@
 # config/README.md and typed, defaulted and range-checked by workflow/schemas/config.schema.yaml
 # when the workflow loads. Change one value and `snakemake -j2 all` reruns only what it touches.
 
+# Every output and log goes under this folder (one per config file, side by side).
+output_dir: data
 # Interactions per run (the budget n of docs/method.md section 1).
 n: 1000
 # Repetitions of every exploration and every reuse run.
@@ -11,27 +13,14 @@ seeds:
   explore: 0
   reuse: 1000
 
-# Tasks: the object of each scene (docs/method.md section 4). Any key of reuse.task.Task may be given
-# (table_z_mm, arena_mm, marker_diameter_mm, physics, ...); the others keep the Task defaults.
+# Tasks: the object of each scene. A task named as in config/tasks.yaml (cube, ball, cube2,
+# cube45, ball45) is that definition; keys given here override it (physics key by key). Any
+# other name gives every key of reuse.task.Task without a default (shape, size_mm, position_mm).
 # `backend: hardware` + `runs_dir` makes recorded run files the task's explorations.
 tasks:
-  cube:
-    shape: cube
-    size_mm: 25.0
-    position_mm: [245.0, 0.0]
-    mass_kg: 0.05
-  ball:
-    shape: ball
-    size_mm: 25.0
-    position_mm: [245.0, 0.0]
-    mass_kg: 0.05
-    physics:
-      rolling_friction: 0.001  # a ball rolls, but not forever (as in config/tasks.yaml)
-  cube2:
-    shape: cube
-    size_mm: 25.0
-    position_mm: [245.0, -100.0]
-    mass_kg: 0.05
+  cube: {}
+  ball: {}
+  cube2: {}
 
 # Source -> target pairs (docs/method.md section 6). The "without reuse" curve of a target is EXPLORE on it.
 pairs:

@@ -1,15 +1,21 @@
-"""The workflow's config: validated at load time with one message naming the key; the schema
-documents every key (type, default, description) and config/README.md describes each."""
+"""The workflow's config: loaded strictly and validated by reuse.workflow.config with one line
+naming the file, line and key; the schema documents every key (type, default, description),
+config/README.md describes each, and the defaults are the models' own."""
 
+import dataclasses
+import json
 import re
 
 import pytest
 import yaml
 
-from tests.test_workflow_helpers import REPO, make_workdir, snakemake
+from reuse.errors import ConfigError
+from reuse.workflow import config as wfconfig
+from tests.workflow_support import REPO, make_workdir, snakemake
 
 SCHEMA = yaml.safe_load((REPO / "workflow/schemas/config.schema.yaml").read_text())
 CONFIG = yaml.safe_load((REPO / "config/config.yaml").read_text())
+BASE = [REPO / "config/config.yaml", REPO / "config/tiny.yaml"]
 
 BAD = [
     ({"repetitions": "ten"}, "repetitions", "is not of type 'integer'"),
@@ -26,18 +32,73 @@ BAD = [
     ({"plots": {"fig7": {"source": "ball", "target": "cube2", "repetition": 0}}}, "plots.fig7",
      "not in pairs"),
     ({"grid": {"cells": 2.5}}, "grid.cells", "is not of type 'integer'"),
+    ({"output_dir": ""}, "output_dir", "should be non-empty"),
 ]
 
 
+def _load(tmp_path, text, name="extra.yaml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return wfconfig.load(BASE + [path])[0]
+
+
 @pytest.mark.parametrize("override, key, message", BAD, ids=[b[1] for b in BAD])
-def test_bad_value_stops_at_load_time_naming_the_key(tmp_path, override, key, message):
-    wd = make_workdir(tmp_path, override)
+def test_bad_value_is_one_line_naming_file_line_and_key(tmp_path, override, key, message):
+    with pytest.raises(ConfigError) as exc:
+        _load(tmp_path, yaml.safe_dump(override))
+    line = str(exc.value)
+    assert "\n" not in line and f"key '{key}'" in line and message in line, line
+    assert re.match(r".*extra\.yaml:\d+: ", line), line  # the file and line that set the key
+
+
+def test_nan_and_infinity_are_refused(tmp_path):
+    """NaN compares false with both bounds, so a min/max check alone lets it through."""
+    with pytest.raises(ConfigError, match=r"extra\.yaml:1: key 'explore.p_goal': nan is not a finite number"):
+        _load(tmp_path, "explore: {p_goal: .nan}\n")
+    with pytest.raises(ConfigError, match=r"key 'evaluation.coverage_radius_mm': inf is not a finite number"):
+        wfconfig.load(BASE, {"evaluation": {"coverage_radius_mm": float("inf")}})
+
+
+def test_duplicate_key_names_both_lines(tmp_path):
+    with pytest.raises(ConfigError, match=r"extra\.yaml:3: key 'p_goal' given twice \(first on line 2\)"):
+        _load(tmp_path, "explore:\n  p_goal: 0.5\n  p_goal: 0.7\n")
+    with pytest.raises(ConfigError, match=r"extra\.yaml:2: key 'n' given twice"):
+        _load(tmp_path, "n: 60\nn: 70\n")
+
+
+def test_yaml_syntax_error_and_missing_file_are_one_line(tmp_path):
+    with pytest.raises(ConfigError, match=r"extra\.yaml:3: not valid YAML: .*flow sequence on line 2"):
+        _load(tmp_path, "n: 60\nexplore: {p_goal: [0.5\n")
+    with pytest.raises(ConfigError, match=r"missing\.yaml: config file not found"):
+        wfconfig.load(BASE + [tmp_path / "missing.yaml"])
+    with pytest.raises(ConfigError, match=r"extra\.yaml:1: expected a mapping"):
+        _load(tmp_path, "- n\n")
+
+
+def test_yaml_merge_keys_are_not_duplicates():
+    data, _ = wfconfig.load_file(REPO / "config/tasks.yaml")  # `<<: *defaults` then its own physics
+    assert data["tasks"]["ball"]["physics"]["rolling_friction"] == 0.001
+
+
+def test_a_later_file_and_config_overrides_name_themselves(tmp_path):
+    (tmp_path / "a.yaml").write_text("explore:\n  p_goal: 0.5\n")
+    with pytest.raises(ConfigError, match=r"^--config: key 'explore.p_goal'"):
+        wfconfig.load(BASE + [tmp_path / "a.yaml"], {"explore": {"p_goal": 2.0}})
+    # tiny.yaml replaces the pairs list: an error in the new list points at tiny.yaml
+    cfg, sources = wfconfig.load(BASE)
+    assert "tiny.yaml:" in sources.where("pairs.2.target")
+    assert cfg["n"] == 60 and cfg["output_dir"] == "data"
+
+
+def test_snakemake_stops_with_the_one_line_before_any_job(tmp_path):
+    wd = make_workdir(tmp_path)
+    text = (wd / "config/config.yaml").read_text()
+    (wd / "config/config.yaml").write_text(text.replace("  p_goal: 0.9\n", "  p_goal: 0.9\n  p_goal: .nan\n"))
     proc = snakemake(wd, "-n", check=False)
     assert proc.returncode != 0
-    text = proc.stdout + proc.stderr
-    line = next((ln for ln in text.splitlines() if ln.startswith("config error:")), None)
-    assert line is not None, text[-2000:]
-    assert f"key '{key}'" in line and message in line, line
+    lines = [ln for ln in (proc.stdout + proc.stderr).splitlines() if ln.startswith("config error:")]
+    assert len(lines) == 1 and re.match(r"config error: config/config\.yaml:\d+: key 'p_goal' given twice", lines[0])
+    assert "Traceback" not in proc.stdout + proc.stderr
     assert not (wd / "data").exists()  # nothing ran
 
 
@@ -58,15 +119,19 @@ def _keys(schema, prefix=""):
 
 
 def test_every_key_has_type_description_and_default():
+    """Task keys excepted: their defaults are config/tasks.yaml's and reuse.task.Task's."""
     missing = []
     for path, sub in _keys(SCHEMA):
         if "description" not in sub:
             missing.append(f"{path}: description")
         if "type" not in sub and "enum" not in sub:
             missing.append(f"{path}: type")
-        required = path.split(".")[-1] in ("tasks", "pairs", "shape", "size_mm", "position_mm", "source", "target")
-        if "default" not in sub and not required:
+        required = path.split(".")[-1] in ("tasks", "pairs", "source", "target")
+        task_key = path.startswith("tasks.<name>.") and path.split(".")[2] not in wfconfig.WORKFLOW_TASK_KEYS
+        if "default" not in sub and not required and not task_key:
             missing.append(f"{path}: default")
+        if task_key and "default" in sub:
+            missing.append(f"{path}: a second task default")
     assert missing == []
 
 
@@ -99,41 +164,63 @@ def test_readme_documents_every_key():
 
 def test_defaults_fill_in_missing_sections(tmp_path):
     """A config that leaves a section out gets the schema defaults (here the whole `learner`)."""
-    wd = make_workdir(tmp_path)
-    text = (wd / "config/config.yaml").read_text()
-    start = text.index("# Learner")
-    end = text.index("# Nearest-neighbour evaluation")
-    (wd / "config/config.yaml").write_text(text[:start] + text[end:])
-    proc = snakemake(wd, "-n", "-p", "data/explore/cube/rep0.parquet")
-    assert "--inverse-maxiter 500 --inverse-ftol 1e-05 --inverse-gtol 0.001" in proc.stdout
+    from reuse.workflow.params import learner_flags
+
+    text = (REPO / "config/config.yaml").read_text()
+    start, end = text.index("# Learner"), text.index("# Nearest-neighbour evaluation")
+    (tmp_path / "config.yaml").write_text(text[:start] + text[end:])
+    cfg, _ = wfconfig.load([tmp_path / "config.yaml"])
+    assert "--inverse-maxiter 500 --inverse-ftol 1e-05 --inverse-gtol 0.001" in learner_flags(cfg["learner"])
 
 
-def test_task_defaults_match_the_task_model():
-    """The schema's task defaults are reuse.task.Task's, so the workflow's tasks and the CLI's agree."""
-    import dataclasses
+def test_schema_defaults_are_the_exploration_params():
+    """The schema's EXPLORE/REUSE/grid/learner defaults are ExplorationParams' (the CLI's)."""
+    from reuse.exploration.explore import ExplorationParams
 
+    props = SCHEMA["properties"]
+    field = {"explore": lambda k: k, "reuse": lambda k: k, "learner": lambda k: k,
+             "grid": lambda k: {"cells": "grid_cells", "saliency_cells": "saliency_cells"}[k]}
+    defaults = {f.name: f.default for f in dataclasses.fields(ExplorationParams)}
+    seen = {"n"}
+    assert props["n"]["default"] == defaults["n"]
+    for section, name_of in field.items():
+        for key, sub in props[section]["properties"].items():
+            assert sub["default"] == defaults[name_of(key)], f"{section}.{key}"
+            seen.add(name_of(key))
+    assert seen == set(defaults)  # every parameter of a run is configurable
+
+
+def test_task_keys_are_the_task_model():
+    """Every key of reuse.task.Task (and its physics) is a typed key of the schema, no more."""
     from reuse.task import Physics, Task
 
     task_schema = SCHEMA["properties"]["tasks"]["additionalProperties"]["properties"]
-    assert {f.name for f in dataclasses.fields(Task)} - {"name"} <= set(task_schema)  # every key configurable
-    for f in dataclasses.fields(Task):
-        if f.name in task_schema and "default" in task_schema[f.name] and f.name != "physics":
-            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-            assert task_schema[f.name]["default"] == (list(default) if isinstance(default, tuple) else default), f.name
-    for f in dataclasses.fields(Physics):
-        assert task_schema["physics"]["properties"][f.name]["default"] == f.default, f.name
+    assert {f.name for f in dataclasses.fields(Task)} - {"name"} == set(task_schema) - set(wfconfig.WORKFLOW_TASK_KEYS)
+    assert {f.name for f in dataclasses.fields(Physics)} == set(task_schema["physics"]["properties"])
 
 
 @pytest.mark.parametrize("name", ["cube", "ball", "cube2"])
-def test_workflow_tasks_are_the_cli_tasks(tmp_path, name):
-    """The task the workflow passes to `--task` equals `--task NAME` from config/tasks.yaml."""
-    import json
-    import shlex
-
+def test_workflow_tasks_are_the_cli_tasks(name):
+    """config.yaml names its tasks; each is config/tasks.yaml's, which `--task NAME` reads."""
     from reuse.task import load_tasks
 
-    proc = snakemake(make_workdir(tmp_path), "-n", "-p", f"data/explore/{name}/rep0.parquet")
-    line = next(ln for ln in proc.stdout.splitlines() if " explore " in ln and "--task" in ln)
-    args = shlex.split(line[line.index("reuse"):])
-    task = json.loads(args[args.index("--task") + 1])
-    assert task == load_tasks()[name].to_dict()
+    assert CONFIG["tasks"][name] == {}
+    cfg, _ = wfconfig.load([REPO / "config/config.yaml"])
+    assert json.loads(wfconfig.task_json(name, cfg["tasks"][name])) == load_tasks()[name].to_dict()
+
+
+def test_config_keys_override_the_named_task():
+    spec = json.loads(wfconfig.task_json("ball", {"size_mm": 30.0, "physics": {"restitution": 0.5}}))
+    assert spec["size_mm"] == 30.0 and spec["physics"]["restitution"] == 0.5
+    assert spec["physics"]["rolling_friction"] == 0.001  # the rest stays tasks.yaml's ball
+    with pytest.raises(ConfigError, match=r"task 'sphere'|missing key 'shape'"):
+        wfconfig.task_json("sphere", {})
+
+
+
+def test_config_values_are_typed_by_the_schema():
+    """Snakemake hands `--config grid='{cells: 10}'` over with strings below the top level."""
+    cfg, _ = wfconfig.load(BASE, {"grid": {"cells": "10"}, "evaluation": {"test_seed": "null"},
+                                  "plots": {"palette": "10", "early_window": ["5", "6"]}})
+    assert cfg["grid"]["cells"] == 10 and cfg["evaluation"]["test_seed"] is None
+    assert cfg["plots"]["palette"] == "10" and cfg["plots"]["early_window"] == [5, 6]  # a string stays one

@@ -12,7 +12,7 @@ import time
 import pytest
 import yaml
 
-from tests.test_workflow_helpers import REPO, dry_run_jobs, make_workdir, snakemake
+from tests.workflow_support import REPO, dry_run_jobs, make_workdir, snakemake
 
 TASKS = ("cube", "ball", "cube2")
 PAIRS = ("cube-ball", "ball-cube", "cube-cube2")
@@ -131,6 +131,7 @@ def test_code_change_reruns_that_stage_and_what_follows(tiny, tmp_path):
     for name in ("workflow", "reuse"):
         shutil.copytree(REPO / name, copy / name, ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copy(REPO / "Snakefile", copy / "Snakefile")
+    shutil.copytree(REPO / "config", copy / "config")  # the named tasks
     assert dry_run_jobs(tiny, snakefile=copy / "Snakefile") == set()  # same code, same versions
     with open(copy / "reuse/evaluation.py", "a") as fh:
         fh.write("\n# an edit to the evaluation code\n")

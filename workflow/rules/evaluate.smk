@@ -3,37 +3,29 @@
 
 rule evaluate_explore:
     input:
-        run=lambda w: explore_run(w.task, w.rep),
+        run=lambda w: L.explore_run(w.task, w.rep),
     output:
-        evaluation="data/evaluate/explore/{task}/rep{rep}.parquet",
+        evaluation=L.evaluate("explore", "{task}", "{rep}"),
     log:
-        "data/logs/evaluate/explore/{task}/rep{rep}.log",
+        L.log_of(L.evaluate("explore", "{task}", "{rep}")),
     conda:
         "../envs/reuse.yaml"
     params:
-        task=lambda w: TASK_JSON[w.task],
-        evaluation=evaluation_flags(),
-        code=CODE["evaluate"],
+        task=lambda w: E.task_json[w.task],
+        evaluation=E.evaluation,
+        stage_hash=E.stage_hash["evaluate"],
     shell:
         "python -m reuse evaluate --task {params.task:q} --run {input.run}"
         " {params.evaluation}"
         " --out {output.evaluation} > {log} 2>&1"
 
 
-rule evaluate_reuse:
+use rule evaluate_explore as evaluate_reuse with:
     input:
-        run=lambda w: reuse_run(w.pair, w.rep),
+        run=lambda w: L.reuse_run(w.pair, w.rep),
     output:
-        evaluation="data/evaluate/reuse/{pair}/rep{rep}.parquet",
+        evaluation=L.evaluate("reuse", "{pair}", "{rep}"),
     log:
-        "data/logs/evaluate/reuse/{pair}/rep{rep}.log",
-    conda:
-        "../envs/reuse.yaml"
+        L.log_of(L.evaluate("reuse", "{pair}", "{rep}")),
     params:
-        task=lambda w: TASK_JSON[PAIR[w.pair]["target"]],
-        evaluation=evaluation_flags(),
-        code=CODE["evaluate"],
-    shell:
-        "python -m reuse evaluate --task {params.task:q} --run {input.run}"
-        " {params.evaluation}"
-        " --out {output.evaluation} > {log} 2>&1"
+        task=lambda w: E.task_json[E.pair[w.pair].target],

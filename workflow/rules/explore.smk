@@ -1,25 +1,25 @@
-# EXPLORE (docs/method.md section 1): one run per simulated task and repetition. Hardware tasks have no
-# job here: their recorded run files are inputs (see explore_run in common.smk).
+# EXPLORE (docs/method.md section 1): one run per simulated task and repetition. Hardware
+# tasks have no job here: their recorded run files are inputs (Layout.explore_run).
 
 
 rule explore:
     output:
-        run="data/explore/{simtask}/rep{rep}.parquet",
+        run=L.explore("{simtask}", "{rep}"),
     log:
-        "data/logs/explore/{simtask}/rep{rep}.log",
+        L.log_of(L.explore("{simtask}", "{rep}")),
     conda:
         "../envs/reuse.yaml"
     params:
-        task=lambda w: TASK_JSON[w.simtask],
-        seed=explore_seed,
-        n=N,
+        task=lambda w: E.task_json[w.simtask],
+        seed=lambda w: E.explore_seed(w.rep),
+        n=E.n,
         k_boot=config["explore"]["k_boot"],
         p_goal=config["explore"]["p_goal"],
         p_random=config["explore"]["p_random"],
         grid_cells=config["grid"]["cells"],
         saliency_cells=config["grid"]["saliency_cells"],
-        learner=learner_flags(),
-        code=CODE["explore"],
+        learner=E.learner,
+        stage_hash=E.stage_hash["explore"],
     shell:
         "python -m reuse explore --task {params.task:q} --seed {params.seed} --n {params.n}"
         " --k-boot {params.k_boot} --p-goal {params.p_goal} --p-random {params.p_random}"

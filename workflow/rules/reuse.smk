@@ -1,28 +1,28 @@
-# REUSE (docs/method.md section 1): EXPLORE on the target with reuse babbling from the source's bins of the
-# same repetition. Pairs whose target runs on hardware take recorded runs instead (common.smk).
+# REUSE (docs/method.md section 1): EXPLORE on the target with reuse babbling from the source's
+# bins of the same repetition. Pairs whose target runs on hardware take recorded runs instead.
 
 
 rule reuse_babbling:
     input:
-        bins=lambda w: f"data/transfer/{PAIR[w.pair]['source']}/rep{w.rep}.parquet",
+        bins=lambda w: L.transfer(E.pair[w.pair].source, w.rep),
     output:
-        run="data/reuse/{pair}/rep{rep}.parquet",
+        run=L.reuse("{pair}", "{rep}"),
     log:
-        "data/logs/reuse/{pair}/rep{rep}.log",
+        L.log_of(L.reuse("{pair}", "{rep}")),
     conda:
         "../envs/reuse.yaml"
     params:
-        task=lambda w: TASK_JSON[PAIR[w.pair]["target"]],
-        seed=reuse_seed,
-        n=N,
+        task=lambda w: E.task_json[E.pair[w.pair].target],
+        seed=lambda w: E.reuse_seed(w.rep),
+        n=E.n,
         k_boot=config["explore"]["k_boot"],
         p_goal=config["explore"]["p_goal"],
         p_random=config["explore"]["p_random"],
         p_transfer=config["reuse"]["p_transfer"],
         grid_cells=config["grid"]["cells"],
         saliency_cells=config["grid"]["saliency_cells"],
-        learner=learner_flags(),
-        code=CODE["reuse"],
+        learner=E.learner,
+        stage_hash=E.stage_hash["reuse"],
     shell:
         "python -m reuse reuse --task {params.task:q} --bins {input.bins} --seed {params.seed}"
         " --n {params.n} --k-boot {params.k_boot} --p-goal {params.p_goal}"

@@ -1,160 +1,103 @@
-# Parameter sweep (paper section VII): the same four stages under Paramspace-style paths
-# (p_transfer~0.5/k_boot~300/grid~20), then one summary figure of the early-error advantage.
+# Parameter sweep (paper section VII): the stage rules again, under Paramspace-style paths
+# (p_transfer~0.5/k_boot~300/grid~20) with the swept values as params, then one summary figure
+# of the early-error advantage.
+
+_SWEPT = dict(k_boot=r"\d+", grid=r"\d+")
 
 
-rule sweep_explore:
+use rule explore as sweep_explore with:
     output:
-        run=f"data/sweep/explore/{{simtask}}/{SWEEP_EXPLORE_SPACE.wildcard_pattern}/rep{{rep}}.parquet",
+        run=SWEEP.explore(),
     log:
-        f"data/logs/sweep/explore/{{simtask}}/{SWEEP_EXPLORE_SPACE.wildcard_pattern}/rep{{rep}}.log",
+        L.log_of(SWEEP.explore()),
     wildcard_constraints:
-        k_boot=r"\d+",
-        grid=r"\d+",
-    conda:
-        "../envs/reuse.yaml"
+        **_SWEPT,
     params:
-        task=lambda w: TASK_JSON[w.simtask],
-        seed=explore_seed,
-        n=N,
         k_boot=lambda w: int(w.k_boot),
-        p_goal=config["explore"]["p_goal"],
-        p_random=config["explore"]["p_random"],
         grid_cells=lambda w: int(w.grid),
-        saliency_cells=config["grid"]["saliency_cells"],
-        learner=learner_flags(),
-        code=CODE["explore"],
-    shell:
-        "python -m reuse explore --task {params.task:q} --seed {params.seed} --n {params.n}"
-        " --k-boot {params.k_boot} --p-goal {params.p_goal} --p-random {params.p_random}"
-        " --grid-cells {params.grid_cells} --saliency-cells {params.saliency_cells}"
-        " {params.learner} --out {output.run} > {log} 2>&1"
 
 
-rule sweep_transfer_bins:
+use rule transfer_bins as sweep_transfer_bins with:
     input:
-        source=f"data/sweep/explore/{{simtask}}/{SWEEP_EXPLORE_SPACE.wildcard_pattern}/rep{{rep}}.parquet",
+        source=SWEEP.explore(),
     output:
-        bins=f"data/sweep/transfer/{{simtask}}/{SWEEP_EXPLORE_SPACE.wildcard_pattern}/rep{{rep}}.parquet",
+        bins=SWEEP.transfer(),
     log:
-        f"data/logs/sweep/transfer/{{simtask}}/{SWEEP_EXPLORE_SPACE.wildcard_pattern}/rep{{rep}}.log",
+        L.log_of(SWEEP.transfer()),
     wildcard_constraints:
-        k_boot=r"\d+",
-        grid=r"\d+",
-    conda:
-        "../envs/reuse.yaml"
+        **_SWEPT,
     params:
         grid_cells=lambda w: int(w.grid),
-        saliency_cells=config["grid"]["saliency_cells"],
-        code=CODE["transfer"],
-    shell:
-        "python -m reuse transfer --source {input.source} --grid-cells {params.grid_cells}"
-        " --saliency-cells {params.saliency_cells} --out {output.bins} > {log} 2>&1"
 
 
-rule sweep_reuse_babbling:
+use rule reuse_babbling as sweep_reuse_babbling with:
     input:
-        bins=lambda w: f"data/sweep/transfer/{SWEEP_PAIR[w.pair]['source']}/k_boot~{w.k_boot}/grid~{w.grid}/rep{w.rep}.parquet",
+        bins=SWEEP.bins_of,
     output:
-        run=f"data/sweep/reuse/{{pair}}/{SWEEP_SPACE.wildcard_pattern}/rep{{rep}}.parquet",
+        run=SWEEP.reuse(),
     log:
-        f"data/logs/sweep/reuse/{{pair}}/{SWEEP_SPACE.wildcard_pattern}/rep{{rep}}.log",
+        L.log_of(SWEEP.reuse()),
     wildcard_constraints:
-        pair=_alternation(SWEEP_PAIRS),
+        **_SWEPT,
+        pair=_alternation(SWEEP.pairs),
         p_transfer=r"[0-9.]+",
-        k_boot=r"\d+",
-        grid=r"\d+",
-    conda:
-        "../envs/reuse.yaml"
     params:
-        task=lambda w: TASK_JSON[SWEEP_PAIR[w.pair]["target"]],
-        seed=reuse_seed,
-        n=N,
+        task=lambda w: E.task_json[SWEEP.pair[w.pair].target],
         k_boot=lambda w: int(w.k_boot),
-        p_goal=config["explore"]["p_goal"],
-        p_random=config["explore"]["p_random"],
         p_transfer=lambda w: float(w.p_transfer),
         grid_cells=lambda w: int(w.grid),
-        saliency_cells=config["grid"]["saliency_cells"],
-        learner=learner_flags(),
-        code=CODE["reuse"],
-    shell:
-        "python -m reuse reuse --task {params.task:q} --bins {input.bins} --seed {params.seed}"
-        " --n {params.n} --k-boot {params.k_boot} --p-goal {params.p_goal}"
-        " --p-random {params.p_random} --p-transfer {params.p_transfer}"
-        " --grid-cells {params.grid_cells} --saliency-cells {params.saliency_cells}"
-        " {params.learner} --out {output.run} > {log} 2>&1"
 
 
-rule sweep_evaluate_explore:
+use rule evaluate_explore as sweep_evaluate_explore with:
     input:
-        run=f"data/sweep/explore/{{simtask}}/{SWEEP_EXPLORE_SPACE.wildcard_pattern}/rep{{rep}}.parquet",
+        run=SWEEP.explore(),
     output:
-        evaluation=f"data/sweep/evaluate/explore/{{simtask}}/{SWEEP_EXPLORE_SPACE.wildcard_pattern}/rep{{rep}}.parquet",
+        evaluation=SWEEP.evaluate_explore(),
     log:
-        f"data/logs/sweep/evaluate/explore/{{simtask}}/{SWEEP_EXPLORE_SPACE.wildcard_pattern}/rep{{rep}}.log",
+        L.log_of(SWEEP.evaluate_explore()),
     wildcard_constraints:
-        k_boot=r"\d+",
-        grid=r"\d+",
-    conda:
-        "../envs/reuse.yaml"
+        **_SWEPT,
     params:
-        task=lambda w: TASK_JSON[w.simtask],
-        evaluation=evaluation_flags(),
-        code=CODE["evaluate"],
-    shell:
-        "python -m reuse evaluate --task {params.task:q} --run {input.run}"
-        " {params.evaluation}"
-        " --out {output.evaluation} > {log} 2>&1"
+        task=lambda w: E.task_json[w.simtask],
 
 
-rule sweep_evaluate_reuse:
+use rule evaluate_explore as sweep_evaluate_reuse with:
     input:
-        run=f"data/sweep/reuse/{{pair}}/{SWEEP_SPACE.wildcard_pattern}/rep{{rep}}.parquet",
+        run=SWEEP.reuse(),
     output:
-        evaluation=f"data/sweep/evaluate/reuse/{{pair}}/{SWEEP_SPACE.wildcard_pattern}/rep{{rep}}.parquet",
+        evaluation=SWEEP.evaluate_reuse(),
     log:
-        f"data/logs/sweep/evaluate/reuse/{{pair}}/{SWEEP_SPACE.wildcard_pattern}/rep{{rep}}.log",
+        L.log_of(SWEEP.evaluate_reuse()),
     wildcard_constraints:
-        pair=_alternation(SWEEP_PAIRS),
+        **_SWEPT,
+        pair=_alternation(SWEEP.pairs),
         p_transfer=r"[0-9.]+",
-        k_boot=r"\d+",
-        grid=r"\d+",
-    conda:
-        "../envs/reuse.yaml"
     params:
-        task=lambda w: TASK_JSON[SWEEP_PAIR[w.pair]["target"]],
-        evaluation=evaluation_flags(),
-        code=CODE["evaluate"],
-    shell:
-        "python -m reuse evaluate --task {params.task:q} --run {input.run}"
-        " {params.evaluation}"
-        " --out {output.evaluation} > {log} 2>&1"
+        task=lambda w: E.task_json[SWEEP.pair[w.pair].target],
 
 
 rule sweep_summary:
     input:
-        **sweep_eval_inputs(),
+        **SWEEP.eval_inputs(),
     output:
         png=report(
-            "data/sweep/plots/sweep_summary.png",
+            L.sweep_summary("png"),
             caption="../report/sweep.rst",
             category="Parameter sweep",
         ),
-        svg="data/sweep/plots/sweep_summary.svg",
-        provenance="data/sweep/plots/sweep_summary.provenance.json",
-        table="data/sweep/plots/sweep_summary.csv",
+        svg=L.sweep_summary("svg"),
+        provenance=L.sweep_summary("provenance.json"),
+        table=L.sweep_summary("csv"),
     log:
-        "data/logs/sweep/sweep_summary.log",
+        L.log("sweep", "sweep_summary"),
     conda:
         "../envs/reuse.yaml"
     params:
-        **style_params(),
-        config_hash=sweep_config_hash(),
-        code=CODE["plots"],
-        code_all=figure_code_version(),
-        stage_code=stage_code_json(),
-        reuse_labels=sweep_reuse_labels(),
-        explore_labels=sweep_explore_labels(),
-        window=PLOTS["early_window"],
+        **E.style_params(),
+        **E.figure_stage_params(),
+        config_hash=SWEEP.config_hash(),
+        reuse_labels=SWEEP.reuse_labels(),
+        explore_labels=SWEEP.explore_labels(),
+        window=E.plots["early_window"],
     script:
         "../scripts/sweep_summary.py"

@@ -3,17 +3,17 @@
 
 rule transfer_bins:
     input:
-        source=lambda w: explore_run(w.task, w.rep),
+        source=lambda w: L.explore_run(w.task, w.rep),
     output:
-        bins="data/transfer/{task}/rep{rep}.parquet",
+        bins=L.transfer("{task}", "{rep}"),
     log:
-        "data/logs/transfer/{task}/rep{rep}.log",
+        L.log_of(L.transfer("{task}", "{rep}")),
     conda:
         "../envs/reuse.yaml"
     params:
         grid_cells=config["grid"]["cells"],
         saliency_cells=config["grid"]["saliency_cells"],
-        code=CODE["transfer"],
+        stage_hash=E.stage_hash["transfer"],
     shell:
         "python -m reuse transfer --source {input.source} --grid-cells {params.grid_cells}"
         " --saliency-cells {params.saliency_cells} --out {output.bins} > {log} 2>&1"

@@ -2,7 +2,7 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 title: reuse workflow configuration
 description: >
   Configuration of the Snakemake workflow (config/config.yaml). Validated, with defaults filled
-  in, by workflow/rules/common.smk when the workflow loads; an error names the offending key.
+  in, by reuse/workflow/config.py when the workflow loads; an error names the file, line and key.
 type: object
 additionalProperties: false
 $defs:
@@ -56,6 +56,13 @@ $defs:
         default: 0
         description: Repetition whose run is shown (must be < repetitions).
 properties:
+  output_dir:
+    type: string
+    minLength: 1
+    default: data
+    description: >
+      Folder under which every output and log of the workflow goes, so that two config files
+      (e.g. config.yaml and hardware-analogue.yaml) keep their results side by side.
   n:
     type: integer
     minimum: 1
@@ -88,13 +95,13 @@ properties:
     type: object
     minProperties: 1
     description: >
-      Tasks by name; each value is a reuse.task.Task description (the name is the key) plus the
-      workflow's backend keys.
+      Tasks by name. A task named as in config/tasks.yaml starts from that definition and the keys
+      given here override it (physics key by key); any other task gives at least shape, size_mm
+      and position_mm. Defaults are reuse.task.Task's, plus the workflow's backend keys.
     propertyNames: {$ref: "#/$defs/task_name"}
     additionalProperties:
       type: object
       additionalProperties: false
-      required: [shape, size_mm, position_mm]
       properties:
         shape:
           enum: [cube, ball]
@@ -111,95 +118,79 @@ properties:
           type: number
           minimum: 0.0001
           maximum: 10
-          default: 0.05
           description: Object mass, kg.
         table_z_mm:
           type: number
           minimum: -1000
           maximum: 1000
-          default: 133.0
           description: Height of the table plane in the robot base frame, mm.
         arena_mm:
           type: number
           minimum: 50
           maximum: 2000
-          default: 300.0
           description: Side of the cubic arena (walls and ceiling), mm; S spans +-arena_mm/2.
         arena_centre_mm:
           $ref: "#/$defs/xy"
-          default: [245.0, 0.0]
           description: Arena centre (x, y), mm.
         marker_diameter_mm:
           type: number
           minimum: 0.5
           maximum: 100
-          default: 11.0
           description: Diameter of the marker sphere, the only body touching the object, mm.
         physics:
           type: object
           additionalProperties: false
-          default: {}
           description: Scene physics (our choice, docs/method.md section 4.5).
           properties:
             time_step_s:
               type: number
               minimum: 0.0001
               maximum: 0.05
-              default: 0.004166666666666667
               description: Physics time step, s (240 Hz).
             lateral_friction:
               type: number
               minimum: 0
               maximum: 10
-              default: 0.5
               description: Lateral friction coefficient.
             rolling_friction:
               type: number
               minimum: 0
               maximum: 1
-              default: 0.0001
               description: Rolling friction coefficient.
             spinning_friction:
               type: number
               minimum: 0
               maximum: 1
-              default: 0.0001
               description: Spinning friction coefficient.
             restitution:
               type: number
               minimum: 0
               maximum: 1
-              default: 0.0
               description: Restitution coefficient.
             sleep_threshold:
               type: number
               minimum: 0
               maximum: 1
-              default: 0.001
               description: Bullet's own sleeping threshold (speed), m/s.
             solver_iterations:
               type: integer
               minimum: 1
               maximum: 1000
-              default: 50
               description: Constraint solver iterations per step.
             rest_speed_mm_s:
               type: number
               minimum: 0
               maximum: 1000
-              default: 1.0
               description: Rest rule, speed below which the object is at rest, mm/s.
             rest_spin_rad_s:
               type: number
               minimum: 0
               maximum: 100
-              default: 0.05
               description: Rest rule, angular speed below which the object is at rest, rad/s.
             rest_time_s:
               type: number
               minimum: 0
               maximum: 10
-              default: 0.1
               description: Rest rule, time at rest (marker out of reach) before the object sleeps, s.
         backend:
           enum: [sim, hardware]

@@ -7,6 +7,7 @@ sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 import pandas as pd  # noqa: E402
 
 from reuse.plots import claims_markdown, effects_frame, measure_claims  # noqa: E402
+from reuse.plots.data import pair_title  # noqa: E402
 from reuse.plots.workflow import curves_from_inputs, write_json, write_provenance, write_text  # noqa: E402
 
 sm = snakemake  # noqa: F821
@@ -22,7 +23,7 @@ def pooled(paths, labels, fmt):
 
 
 counts = pooled(sm.input.runs_explore, sm.params.explore_count_labels, lambda t: f"EXPLORE {t}")
-counts.update(pooled(sm.input.runs_reuse, sm.params.reuse_count_labels, lambda p: f"REUSE {p.replace('-', ' -> ')}"))
+counts.update(pooled(sm.input.runs_reuse, sm.params.reuse_count_labels, lambda p: f"REUSE {pair_title(p)}"))
 claims = measure_claims(curves, sm.params.pairs, tuple(sm.params.window), sm.params.similar, sm.params.dissimilar,
                         counts, sm.params.n)
 write_json(claims, sm.output.json)

@@ -14,7 +14,7 @@ params = dict(sm.params.items())
 traj, meta = read_trajectory(sm.input.trajectory)
 command = json.loads(open(sm.input.command).read())
 effect = json.loads(open(sm.input.effect).read())
-title = (f"{sm.params.source} \u2192 {sm.params.target}, repetition {sm.params.repetition}: command of source "
+title = (f"{sm.params.title}, repetition {sm.params.repetition}: command of source "
          f"row {command['source_row']} (step {command['t']})\n"
          f"effect dx = {effect['dx']:.1f} mm, dy = {effect['dy']:.1f} mm, saliency {effect['saliency']:g}")
 fig = reused_command(traj, meta, title, Style.from_dict(params))

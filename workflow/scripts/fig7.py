@@ -13,7 +13,7 @@ source, target = sm.params.source, sm.params.target
 panels = [
     (source, effects_frame(sm.input.source), False),
     (target, effects_frame(sm.input.target), False),
-    (f"{source} \u2192 {target}", effects_frame(sm.input.reuse), True),
+    (sm.params.title, effects_frame(sm.input.reuse), True),
 ]
 fig = end_positions(panels, Style.from_dict(params))
 save_with_provenance(fig, sm.output.png, sm.output.svg, sm.output.provenance, sm.input, params)

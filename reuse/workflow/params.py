@@ -1,0 +1,210 @@
+"""What the rules get: the main experiment's tasks, pairs and paths, and every rule param as a
+plain Python value (Snakemake compares params by repr), plus the hashes of the figures' configs."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+from . import config as wfconfig
+from .codeversion import FIGURE_STAGES, stage_hashes
+from .layout import Layout
+from .pairs import Pair
+
+STYLE_KEYS = ("style", "context", "palette", "font_scale", "dpi")
+FIGURE_KIND = {"fig4": "fig4", "fig7": "fig7"}  # every other figure draws curves
+
+
+def canonical_hash(value, length: int = 16) -> str:
+    text = json.dumps(value, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:length]
+
+
+def _flag_value(value, schema: dict) -> str:
+    types = schema.get("type", [])
+    types = [types] if isinstance(types, str) else types
+    if "integer" in types:
+        return str(int(value))
+    if "number" in types:
+        return repr(float(value))
+    return str(value)
+
+
+def learner_flags(learner: dict, schema: dict | None = None) -> str:
+    """Every key of the `learner` block as its CLI flag (`inverse_maxiter` -> `--inverse-maxiter`),
+    in the schema's order; a null value means the CLI's default and gives no flag."""
+    props = (schema or wfconfig.schema())["properties"]["learner"]["properties"]
+    order = list(props) + sorted(set(learner) - set(props))
+    return " ".join(
+        f"--{key.replace('_', '-')} {_flag_value(learner[key], props.get(key, {}))}"
+        for key in order
+        if learner.get(key) is not None
+    )
+
+
+def evaluation_flags(ev: dict) -> str:
+    flags = [f"--n-goals {int(ev['n_goals'])}", f"--coverage-radius-mm {float(ev['coverage_radius_mm'])!r}"]
+    if ev["test_seed"] is not None:
+        flags.append(f"--test-seed {int(ev['test_seed'])}")
+    return " ".join(flags)
+
+
+class Experiment:
+    """The main experiment of a validated config: tasks, pairs, paths and params."""
+
+    def __init__(self, cfg: dict, repo: Path):
+        self.config = cfg
+        self.n = int(cfg["n"])
+        self.reps = int(cfg["repetitions"])
+        self.tasks = cfg["tasks"]
+        self.task_json = {name: wfconfig.task_json(name, spec) for name, spec in self.tasks.items()}
+        self.sim_tasks = sorted(name for name, spec in self.tasks.items() if spec["backend"] == "sim")
+        self.pair = {Pair.of(p).label: Pair.of(p) for p in cfg["pairs"]}
+        self.pairs = list(self.pair)
+        self.plots = cfg["plots"]
+        explore_files = {
+            name: wfconfig.recorded_runs(spec["runs_dir"], f"tasks.{name}.runs_dir", self.reps)
+            for name, spec in self.tasks.items()
+            if spec["backend"] == "hardware"
+        }
+        reuse_files = {
+            Pair.of(p).label: wfconfig.recorded_runs(p["runs_dir"], "pairs", self.reps)
+            for p in cfg["pairs"]
+            if p.get("runs_dir")
+        }
+        self.layout = Layout(cfg["output_dir"], explore_files, reuse_files)
+        self.stage_hash = stage_hashes(repo)
+        self.learner = learner_flags(cfg["learner"])
+        self.evaluation = evaluation_flags(cfg["evaluation"])
+
+    # -- stage params -------------------------------------------------------------------------
+    def explore_seed(self, rep) -> int:
+        return int(self.config["seeds"]["explore"]) + int(rep)
+
+    def reuse_seed(self, rep) -> int:
+        return int(self.config["seeds"]["reuse"]) + int(rep)
+
+    def algorithm_params(self) -> dict:
+        """The algorithm's values as plain scalars (for figure provenance)."""
+        c = self.config
+        return {
+            "n": self.n,
+            "k_boot": int(c["explore"]["k_boot"]),
+            "p_goal": float(c["explore"]["p_goal"]),
+            "p_random": float(c["explore"]["p_random"]),
+            "p_transfer": float(c["reuse"]["p_transfer"]),
+            "grid_cells": int(c["grid"]["cells"]),
+            "grid_saliency_cells": int(c["grid"]["saliency_cells"]),
+            "n_goals": int(c["evaluation"]["n_goals"]),
+            "coverage_radius_mm": float(c["evaluation"]["coverage_radius_mm"]),
+            "test_seed": c["evaluation"]["test_seed"],
+            "learner": self.learner,
+        }
+
+    def style_params(self) -> dict:
+        return {k: self.plots[k] for k in STYLE_KEYS}
+
+    # -- runs behind the figures --------------------------------------------------------------
+    def fig_ref(self, fig) -> tuple[str, int]:
+        ref = self.plots[fig]
+        return Pair.of(ref).label, int(ref.get("repetition", 0))
+
+    def fig_pair(self, fig) -> Pair:
+        return self.pair[self.fig_ref(fig)[0]]
+
+    def targets_of(self, pairs) -> list[str]:
+        return sorted({self.pair[p].target for p in pairs})
+
+    def tasks_of(self, pairs) -> list[str]:
+        return sorted({t for p in pairs for t in self.pair[p]})
+
+    def curve_inputs(self, pairs) -> dict:
+        """Evaluations behind error/coverage curves: reuse runs of the pairs and EXPLORE on targets."""
+        L = self.layout
+        return {
+            "reuse": [L.evaluate("reuse", p, r) for p in pairs for r in range(self.reps)],
+            "explore": [L.evaluate("explore", t, r) for t in self.targets_of(pairs) for r in range(self.reps)],
+        }
+
+    def curve_labels(self, pairs) -> dict:
+        """Labels aligned with curve_inputs: [source, target, rep] and [target, rep] lists."""
+        return {
+            "reuse": [[*self.pair[p], r] for p in pairs for r in range(self.reps)],
+            "explore": [[t, r] for t in self.targets_of(pairs) for r in range(self.reps)],
+        }
+
+    def fig7_runs(self) -> dict:
+        """Fig. 7 shows one repetition: EXPLORE on the source, EXPLORE on the target, and REUSE."""
+        label, rep = self.fig_ref("fig7")
+        pair = self.pair[label]
+        L = self.layout
+        return {
+            "source": L.explore_run(pair.source, rep),
+            "target": L.explore_run(pair.target, rep),
+            "reuse": L.reuse_run(label, rep),
+        }
+
+    def count_runs(self) -> dict:
+        """Every run of the main experiment, for the salient / total counts of the claims."""
+        L = self.layout
+        return {
+            "explore": [L.explore_run(t, r) for t in self.tasks_of(self.pairs) for r in range(self.reps)],
+            "reuse": [L.reuse_run(p, r) for p in self.pairs for r in range(self.reps)],
+        }
+
+    def count_labels(self) -> dict:
+        """Labels aligned with count_runs: the task, or the pair as the figures name it."""
+        return {
+            "explore": [t for t in self.tasks_of(self.pairs) for _ in range(self.reps)],
+            "reuse": [self.pair[p].arrow for p in self.pairs for _ in range(self.reps)],
+        }
+
+    def same_place(self, label) -> bool:
+        a, b = (json.loads(self.task_json[t])["position_mm"] for t in self.pair[label])
+        return [float(v) for v in a] == [float(v) for v in b]
+
+    def similar_pairs(self) -> list[str]:
+        """Pairs where the paper expects reuse to help (a different object at the same place)."""
+        return [p for p in self.pairs if self.pair[p].source != self.pair[p].target and self.same_place(p)]
+
+    def dissimilar_pairs(self) -> list[str]:
+        return [p for p in self.pairs if not self.same_place(p)]
+
+    def arrows(self, pairs) -> list[str]:
+        return [self.pair[p].arrow for p in pairs]
+
+    # -- figure provenance --------------------------------------------------------------------
+    def figure_config_hash(self, pairs, extra=None, styled=True) -> str:
+        """Hash of every config value a figure over these pairs depends on (not of the whole file)."""
+        tasks = self.tasks_of(pairs)
+        return canonical_hash({
+            "algorithm": self.algorithm_params(),
+            "repetitions": self.reps,
+            "seeds": self.config["seeds"],
+            "tasks": {t: self.task_json[t] for t in tasks},
+            "backends": {t: self.tasks[t]["backend"] for t in tasks},
+            "pairs": sorted(pairs),
+            "style": self.style_params() if styled else None,
+            "extra": extra,
+        })
+
+    def stage_hashes_of(self, kind="curves") -> dict:
+        return {s: self.stage_hash[s] for s in FIGURE_STAGES[kind]}
+
+    def figure_stage_params(self, kind="curves") -> dict:
+        """The plots' own hash, and the combined and per-stage hashes of a kind of figure."""
+        return dict(
+            stage_hash=self.stage_hash["plots"],
+            code_all=canonical_hash(self.stage_hashes_of(kind)),
+            stage_code=json.dumps(self.stage_hashes_of(kind), sort_keys=True),
+        )
+
+    def figure_params(self, pairs, fig, styled=True, **extra) -> dict:
+        """The plain-typed params every figure rule shares (no style for tables)."""
+        return dict(
+            fig=fig,
+            config_hash=self.figure_config_hash(pairs, {"fig": fig, **extra}, styled),
+            **self.figure_stage_params(FIGURE_KIND.get(fig, "curves")),
+            **(self.style_params() if styled else {}),
+        )

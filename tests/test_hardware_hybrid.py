@@ -68,6 +68,38 @@ def torques(emu):
     return [s["torque"] for s in emu.snapshot()]
 
 
+def journal_records(journal):
+    """The JSON record of every hardware interaction journalled in a folder, in order."""
+    out = []
+    for f in sorted(journal.glob(f"{PREFIX}*.npz")):
+        with np.load(f) as z:
+            out.append(json.loads(str(z["record"])))
+    return out
+
+
+def explore_command(port, tmp_path):
+    """`reuse explore --backend hardware` on `port`: (argv, run file, its hardware journal folder)."""
+    hw = tmp_path / "hardware.yaml"
+    hw.write_text(f"bus: {{packet_timeout_ms: {TIMEOUT_MS}}}\n")  # widened for the test only
+    out = tmp_path / "runs" / "explore.parquet"
+    cmd = [sys.executable, "-m", "reuse", "explore", "--task", "cube45", "--seed", "4", "--n", "2",
+           "--backend", "hardware", "--port", port, "--hardware-config", str(hw), "--out", str(out)]
+    return cmd, out, out.with_name(out.name + ".hardware")  # where the explore CLI journals
+
+
+def explore_on(emu, tmp_path):
+    """The explore CLI in a subprocess on an emulator of this process, returned once the arm is
+    under torque on its first trajectory: (process, journal folder)."""
+    cmd, _, journal = explore_command(emu.port, tmp_path)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not all(torques(emu)):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read() if proc.poll() else ""
+        time.sleep(0.05)
+    time.sleep(0.5)  # into the trajectory
+    return proc, journal
+
+
 def same_effect(a, b):
     """Bit-identical effects: the scene is deterministic and history independent."""
     np.testing.assert_array_equal(a, b)
@@ -126,10 +158,7 @@ def test_a_fault_is_journalled_and_stops_the_arm(task, commands, emulator, tmp_p
         with pytest.raises(ServoError, match=r"servo 2 \(joint 2\) reported overload"):
             env.execute(commands[3])
         assert not any(torques(emulator))
-    records = []
-    for f in sorted(tmp_path.glob(f"{PREFIX}*.npz")):
-        with np.load(f) as z:
-            records.append(json.loads(str(z["record"])))
+    records = journal_records(tmp_path)
     assert [r["status"] for r in records] == ["ok", "fault"]
     assert "overload" in records[1]["error"]
 
@@ -157,10 +186,7 @@ def test_a_journal_folder_is_shared_by_tasks_without_mixing_them(task, commands,
     with env_for(task, emulator, tmp_path) as env:
         env.execute(commands[2])
         assert env.replayed_from_journal == 1
-    records = []
-    for f in sorted(tmp_path.glob(f"{PREFIX}*.npz")):
-        with np.load(f) as z:
-            records.append(json.loads(str(z["record"])))
+    records = journal_records(tmp_path)
     assert [r["task"]["name"] for r in records] == ["cube45", "ball45"]
     assert [r["index"] for r in records] == [0, 1]
 
@@ -311,12 +337,7 @@ def test_explore_cli_on_the_emulated_bus_interrupted_and_resumed(tmp_path):
                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
         port = bus.stdout.readline().strip()
-        hw = tmp_path / "hardware.yaml"
-        hw.write_text(f"bus: {{packet_timeout_ms: {TIMEOUT_MS}}}\n")  # widened for the test only
-        out = tmp_path / "runs" / "explore.parquet"
-        cmd = [sys.executable, "-m", "reuse", "explore", "--task", "cube45", "--seed", "4", "--n", "2",
-               "--backend", "hardware", "--port", port, "--hardware-config", str(hw), "--out", str(out)]
-        journal = out.with_name(out.name + ".hardware")  # where the explore CLI puts the hardware journal
+        cmd, out, journal = explore_command(port, tmp_path)
         first = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 120
         while not list(journal.glob(f"{PREFIX}*.npz")):
@@ -346,31 +367,6 @@ def test_explore_cli_on_the_emulated_bus_interrupted_and_resumed(tmp_path):
     step = read_steps(out)[0]
     assert len(step.marker["time_s"]) == 1001 and step.marker["time_s"][-1] == pytest.approx(10.0)
     assert run.meta["environment"]["hardware"]["port"] == port
-
-
-def explore_on(emu, tmp_path):
-    """`reuse explore --backend hardware` in a subprocess, on an emulator of this process, started
-    once the arm is under torque on its first trajectory; returns (process, journal folder)."""
-    hw = tmp_path / "hardware.yaml"
-    hw.write_text(f"bus: {{packet_timeout_ms: {TIMEOUT_MS}}}\n")  # widened for the test only
-    out = tmp_path / "explore.parquet"
-    cmd = [sys.executable, "-m", "reuse", "explore", "--task", "cube45", "--seed", "4", "--n", "2",
-           "--backend", "hardware", "--port", emu.port, "--hardware-config", str(hw), "--out", str(out)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while not all(torques(emu)):
-        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read() if proc.poll() else ""
-        time.sleep(0.05)
-    time.sleep(0.5)  # into the trajectory
-    return proc, out.with_name(out.name + ".hardware")
-
-
-def journal_records(journal):
-    out = []
-    for f in sorted(journal.glob(f"{PREFIX}*.npz")):
-        with np.load(f) as z:
-            out.append(json.loads(str(z["record"])))
-    return out
 
 
 @pytest.mark.slow

@@ -12,7 +12,7 @@ reuse.hardware.emulated_servo.Servo; the default arm is the robot description's 
 Faults are armed per servo and fire after a given number of instruction packets addressed to
 that servo: reply faults (drop, corrupt checksum, truncate, leading noise bytes; garble = the
 instruction arrives corrupted, so the servo answers with its checksum error bit) affect the
-next `count` replies; condition faults (overload, overheat, voltage) set the condition, its
+next `count` packets to it, one each; condition faults (overload, overheat, voltage) set the condition, its
 error bit and, per the alarm shutdown register, switch the torque off.
 """
 

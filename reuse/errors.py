@@ -15,3 +15,7 @@ class CommandError(ReuseError):
 
 class RunFileError(ReuseError):
     pass
+
+
+class OutputError(ReuseError):
+    """An output that cannot be written: a folder in the way, no permission, disk full."""

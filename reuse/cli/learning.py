@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import ConfigError, RunFileError
 from ..learning.inverse import MAXLS, SALIENCY_WEIGHT
+from .guards import guarded
 
 DEFAULTS = dict(n=1000, k_boot=300, p_goal=0.9, p_random=0.8, p_transfer=0.5, grid_cells=20,
                 saliency_cells=2)
@@ -195,6 +196,7 @@ def _params(args, reuse: bool):
         saliency_weight=args.saliency_weight)
 
 
+@guarded()
 def run_explore(args) -> int:
     from ..exploration.runner import run_to_file
 
@@ -222,6 +224,7 @@ def load_reuse_bins(path, motor_bounds):
     return ReuseBins(b.columns["bin_id"], b.columns["source_row"], X)
 
 
+@guarded("--bins")
 def run_reuse(args) -> int:
     from ..exploration.runner import run_to_file
 
@@ -235,11 +238,14 @@ def run_reuse(args) -> int:
     return 0
 
 
+@guarded("--source")
 def run_transfer(args) -> int:
     from ..exploration.transfer import transfer_bins
     from ..runfiles import make_metadata, read_run, write_bins
 
     run = read_run(args.source)
+    if run.n == 0:
+        raise RunFileError(f"{args.source}: has no rows, expected at least one interaction to bin")
     task = run.meta["task"]
     bounds = _sensory_bounds(args.source, task)
     cells = (args.grid_cells, args.grid_cells, args.saliency_cells)
@@ -262,6 +268,7 @@ def _sensory_bounds(path, task: dict) -> np.ndarray:
         raise RunFileError(str(exc)) from None
 
 
+@guarded("--run")
 def run_evaluate(args) -> int:
     from .. import evaluation as ev
     from ..runfiles import make_metadata, read_run, write_evaluation

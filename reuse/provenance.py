@@ -7,12 +7,13 @@ A sidecar lists the figure files and every input file with its sha256, followed 
 (or that had already changed when its consumer was computed).
 
 Paths are stored as given to the workflow (relative to its working directory, the "root"); the
-sidecar also stores its own relative path, so the root is found again if the tree moves.
+sidecar also stores its own relative path, so the root is found again if the tree moves. Nothing
+in a sidecar depends on the time or the host, so a rerun gives the same bytes and a published
+figure's lineage can be checked by hash alone.
 """
 
 from __future__ import annotations
 
-import datetime as _dt
 import json
 import platform
 import sys
@@ -73,7 +74,7 @@ def file_metadata(path: Path) -> dict | None:
     return None
 
 
-_SUMMARY_KEYS = ("schema", "kind", "seed", "backend", "code_version", "created_utc")
+_SUMMARY_KEYS = ("schema", "kind", "seed", "backend", "code_version")
 
 
 class _Walker:
@@ -130,7 +131,6 @@ def build_record(figures, inputs, sidecar, *, params: dict, config_hash: str, co
         "stage_code_versions": dict(sorted((stage_code_versions or {}).items())),
         "params": params,
         "packages": package_versions(),
-        "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "inputs": [walker.node(str(p)) for p in inputs],
         **(extra or {}),
     }
@@ -176,7 +176,7 @@ def load_record(path) -> tuple[dict, Path]:
     if not isinstance(record, dict) or record.get("schema") != SCHEMA:
         raise ProvenanceError(f"{side}: field 'schema' is {record.get('schema') if isinstance(record, dict) else None!r}, "
                               f"expected {SCHEMA!r}")
-    if record.get("schema_version") != SCHEMA_VERSION:
+    if isinstance(record.get("schema_version"), bool) or record.get("schema_version") != SCHEMA_VERSION:
         raise ProvenanceError(f"{side}: field 'schema_version' is {record.get('schema_version')!r}, "
                               f"expected {SCHEMA_VERSION}")
     for key in ("figures", "inputs", "sidecar"):
@@ -263,7 +263,7 @@ def format_tree(record: dict, status: dict) -> str:
     figs = ", ".join(f["path"] for f in record["figures"])
     lines.append(f"{figs}  [{status.get(record['figures'][0]['path'], '?')}]")
     lines.append(f"  config hash {record.get('config_hash')}, code version {record.get('code_version')}, "
-                 f"reuse {record.get('packages', {}).get('reuse')}, drawn {record.get('created_utc')}")
+                 f"reuse {record.get('packages', {}).get('reuse')}")
 
     def walk(node, prefix, last):
         branch = "\u2514\u2500 " if last else "\u251c\u2500 "

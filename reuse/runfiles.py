@@ -4,16 +4,16 @@ Three schemas, each with its own version (SCHEMA_VERSIONS): ``run`` (one row per
 EXPLORE / REUSE or a hardware replay), ``bins`` (TRANSFER output) and ``evaluation`` (e(t) and
 coverage). Readers also accept the older versions in READABLE_VERSIONS. Every file
 carries the metadata key ``reuse`` (a JSON object: schema, schema_version, kind, task, params,
-seed, backend, code_version, inputs {path: sha256}, created_utc, plus schema extras).
+seed, backend, code_version, inputs {path: sha256}, plus schema extras). Nothing in it depends on
+the host or the time, so the same run gives the same bytes; when and where go to the log.
 
 Writers build the table from plain arrays and replace the target atomically (temp file in the
-same folder, fsync, os.replace). Readers check everything a later stage relies on and raise
+same folder, fsync, os.replace), with page checksums (reuse.parquetio). Readers check everything a later stage relies on and raise
 RunFileError naming the file and the field.
 """
 
 from __future__ import annotations
 
-import datetime as _dt
 import functools
 import hashlib
 import json
@@ -26,8 +26,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from . import __version__
-from .atomic import atomic_path
 from .errors import RunFileError
+from .parquetio import read_table, write_table
 from .profiling import timed_function
 
 # run 2 added the forward model's prediction for goal-babbling commands (pred_dx, pred_dy,
@@ -89,17 +89,17 @@ def make_metadata(schema: str, kind: str, *, task: dict | None, params: dict, se
         "backend": backend,
         "code_version": code_version(),
         "inputs": {str(p): sha256_file(p) for p in inputs},
-        "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
         **extra,
     }
 
 
 def _write(table: pa.Table, meta: dict, path) -> Path:
-    table = table.replace_schema_metadata({METADATA_KEY: json.dumps(meta, sort_keys=True).encode()})
-    path = Path(path)
-    with atomic_path(path, suffix=".parquet.tmp") as tmp:
-        pq.write_table(table, tmp)
-    return path
+    return write_table(table, meta, path)
+
+
+def _is_int(value) -> bool:
+    """An integer in JSON, not a bool (``True == 1`` in Python)."""
+    return isinstance(value, int) and not isinstance(value, bool)
 
 
 # -- run (explore / reuse / replay) -----------------------------------------------------------
@@ -182,13 +182,7 @@ class Loaded:
 
 def _open(path, schema: str) -> tuple[pa.Table, dict]:
     path = Path(path)
-    try:
-        table = pq.read_table(path)
-    except FileNotFoundError:
-        raise RunFileError(f"{path}: no such file") from None
-    except (OSError, pa.ArrowException) as exc:
-        raise RunFileError(f"{path}: not a readable Parquet file ({exc})") from None
-    raw = (table.schema.metadata or {}).get(METADATA_KEY)
+    table, raw = read_table(path)
     if raw is None:
         raise RunFileError(f"{path}: metadata key 'reuse' is missing, expected a reuse {schema} file")
     try:
@@ -199,13 +193,13 @@ def _open(path, schema: str) -> tuple[pa.Table, dict]:
         raise RunFileError(f"{path}: metadata 'reuse' must be a JSON object")
     if meta.get("schema") != schema:
         raise RunFileError(f"{path}: metadata field 'schema' is {meta.get('schema')!r}, expected {schema!r}")
-    if meta.get("schema_version") not in READABLE_VERSIONS[schema]:
+    if not _is_int(meta.get("schema_version")) or meta.get("schema_version") not in READABLE_VERSIONS[schema]:
         raise RunFileError(f"{path}: metadata field 'schema_version' is {meta.get('schema_version')!r}, "
                            f"expected {' or '.join(map(str, READABLE_VERSIONS[schema]))}")
     if meta.get("kind") not in KINDS[schema]:
         raise RunFileError(f"{path}: metadata field 'kind' is {meta.get('kind')!r}, expected one of "
                            f"{list(KINDS[schema])}")
-    for key in ("task", "params", "seed", "backend", "code_version", "inputs", "created_utc"):
+    for key in ("task", "params", "seed", "backend", "code_version", "inputs"):
         if key not in meta:
             raise RunFileError(f"{path}: metadata field '{key}' is missing")
     if meta["backend"] not in BACKENDS:
@@ -247,13 +241,41 @@ def _motor_dim(path, table: pa.Table, expected: int | None) -> int:
     names = [c for c in table.column_names if len(c) == 3 and c[0] == "m" and c[1:].isdigit()]
     dim = len(names)
     if names != motor_columns(dim):
-        raise RunFileError(f"{path}: motor columns {names[:3]}... are not m00..m{dim - 1:02d} in order")
+        full = motor_columns(max(int(c[1:]) for c in names) + 1)
+        missing = [c for c in full if c not in names]
+        if missing:
+            raise RunFileError(f"{path}: column '{missing[0]}' is missing (expected motor columns "
+                               f"m00..{full[-1]} with none left out)")
+        wrong = next(i for i, (a, b) in enumerate(zip(names, full)) if a != b)
+        raise RunFileError(f"{path}: column '{names[wrong]}' is motor column {wrong}, expected "
+                           f"'{full[wrong]}' (motor columns m00..{full[-1]} in order)")
     if dim == 0:
         raise RunFileError(f"{path}: column 'm00' is missing (expected motor columns m00..)")
     if expected is not None and dim != expected:
         raise RunFileError(f"{path}: motor dimension is {dim} (m00..m{dim - 1:02d}), expected {expected} "
                            f"(m00..m{expected - 1:02d}) as in the target motor space")
     return dim
+
+
+def _check_effects(path, effects: np.ndarray, task) -> None:
+    """Saliency is 0 or 1; a displacement keeps the object inside its arena (docs/method.md)."""
+    wrong = np.flatnonzero((effects[:, 2] != 0.0) & (effects[:, 2] != 1.0))
+    if wrong.size:
+        r = int(wrong[0])
+        raise RunFileError(f"{path}: column 'saliency' row {r} is {float(effects[r, 2])!r}, expected 0 or 1")
+    from .task import Task
+    from .errors import ConfigError
+
+    try:
+        box = np.asarray(Task.from_dict(task).displacement_bounds, float)
+    except ConfigError:
+        return  # a bad task is named by the stage that uses it
+    for i, name in enumerate(EFFECT_COLUMNS[:2]):
+        out = np.flatnonzero((effects[:, i] < box[i, 0]) | (effects[:, i] > box[i, 1]))
+        if out.size:
+            r = int(out[0])
+            raise RunFileError(f"{path}: column '{name}' row {r} is {float(effects[r, i])!r} mm, expected a "
+                               f"displacement in [{box[i, 0]:g}, {box[i, 1]:g}] (the object stays in its arena)")
 
 
 @timed_function("parquet_io")
@@ -293,6 +315,7 @@ def read_run(path, motor_dim: int | None = None) -> Loaded:
         raise RunFileError(f"{path}: column 'source_row' row {r} is "
                            f"{'null' if is_reuse[r] else source_row[r]}, expected "
                            f"{'a row index' if is_reuse[r] else 'null'} for strategy {strategy[r]!r}")
+    _check_effects(path, effects, meta["task"])
     truncated = _column(path, table, "truncated", "bool")
     cols = {"t": t, "strategy": strategy, "commands": commands, "effects": effects, "goals": goals,
             "predictions": predictions, "source_row": source_row, "truncated": truncated}
@@ -365,6 +388,8 @@ def write_bins(bin_id, cells, source_row, commands, path, meta: dict) -> Path:
 def read_bins(path, motor_dim: int | None = None) -> Loaded:
     table, meta = _open(path, "bins")
     dim = _motor_dim(path, table, motor_dim)
+    if table.num_rows == 0:
+        raise RunFileError(f"{path}: has no rows, expected at least one binned command (was the source run empty?)")
     cols = {name: _column(path, table, name, "int") for name in ("bin_id",) + CELL_COLUMNS + ("source_row",)}
     for name in CELL_COLUMNS + ("source_row", "bin_id"):
         neg = np.flatnonzero(cols[name] < 0)

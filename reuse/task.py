@@ -54,6 +54,14 @@ class Task:
         half = self.arena_mm / 2.0
         return [[-half, half], [-half, half], [0.0, 1.0]]
 
+    @property
+    def displacement_bounds(self):
+        """[[dx lo, hi], [dy lo, hi]]: how far the object's centre can move inside the arena walls,
+        widened by the object's size for contact penetration. An effect outside is impossible."""
+        half = self.arena_mm / 2.0
+        return [[c - half - p - self.size_mm, c + half - p + self.size_mm]
+                for c, p in zip(self.arena_centre_mm, self.position_mm)]
+
     def to_dict(self) -> dict:
         d = asdict(self)
         d["position_mm"] = list(self.position_mm)
@@ -91,7 +99,14 @@ class Task:
             if key in data:
                 kwargs[key] = _number(data[key], f"{where}: '{key}'", lo, hi)
         kwargs["physics"] = _physics(data.get("physics", {}), f"{where}: 'physics'")
-        return cls(**kwargs)
+        task = cls(**kwargs)
+        room = task.arena_mm / 2.0 - task.size_mm / 2.0  # the object's centre, walls excluded
+        for axis, p, c in zip("xy", task.position_mm, task.arena_centre_mm):
+            if abs(p - c) > room:
+                raise ConfigError(f"{where}: 'position_mm' {axis} is {p:g}, expected a value in "
+                                  f"[{c - room:g}, {c + room:g}] (the object inside its arena "
+                                  f"{task.arena_mm:g} mm wide around {c:g})")
+        return task
 
 
 def _number(value, what, lo=-math.inf, hi=math.inf) -> float:

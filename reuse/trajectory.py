@@ -12,11 +12,10 @@ import json
 import numpy as np
 import pandas as pd
 import pyarrow as pa
-import pyarrow.parquet as pq
 
-from .atomic import atomic_path
 from .environment import TRAJECTORY_COLUMNS, Recording
 from .errors import RunFileError
+from .parquetio import read_table, write_table
 from .runfiles import code_version
 
 SCHEMA = "trajectory"
@@ -31,22 +30,22 @@ def write_trajectory(recording: Recording, path, task=None, command=None, trunca
             "command": None if command is None else [float(v) for v in command],
             "truncated": bool(truncated), "first_contact_time_s": recording.first_contact_time_s,
             "code_version": code_version(), **(extra or {})}
-    table = table.replace_schema_metadata({b"reuse": json.dumps(meta).encode()})
-    with atomic_path(path, suffix=".parquet") as tmp:
-        pq.write_table(table, tmp)
+    write_table(table, meta, path, sort_keys=False)
 
 
 def read_trajectory(path) -> tuple[pd.DataFrame, dict]:
     """Read and validate a trajectory file; errors name the file and the field."""
-    try:
-        table = pq.read_table(path)
-    except (OSError, pa.ArrowInvalid) as exc:
-        raise RunFileError(f"{path}: not a readable Parquet file ({exc})") from None
-    raw = (table.schema.metadata or {}).get(b"reuse")
+    table, raw = read_table(path)
     if raw is None:
         raise RunFileError(f"{path}: missing 'reuse' metadata, expected a trajectory file")
-    meta = json.loads(raw)
-    if meta.get("schema") != SCHEMA or meta.get("schema_version") != SCHEMA_VERSION:
+    try:
+        meta = json.loads(raw)
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise RunFileError(f"{path}: metadata 'reuse' is not valid JSON") from None
+    if not isinstance(meta, dict):
+        raise RunFileError(f"{path}: metadata 'reuse' must be a JSON object")
+    if meta.get("schema") != SCHEMA or isinstance(meta.get("schema_version"), bool) \
+            or meta.get("schema_version") != SCHEMA_VERSION:
         raise RunFileError(f"{path}: schema {meta.get('schema')!r} version {meta.get('schema_version')!r}, "
                            f"expected {SCHEMA!r} version {SCHEMA_VERSION}")
     frame = table.to_pandas()

@@ -85,6 +85,7 @@ def _rewrite(path, table, meta=None):
     md = dict(table.schema.metadata or {})
     if meta is not None:
         md[b"reuse"] = json.dumps(meta).encode()
+        md.pop(b"reuse.sha256", None)  # an edited file, not a corrupted one
     pq.write_table(table.replace_schema_metadata(md), path)
 
 

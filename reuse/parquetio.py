@@ -1,0 +1,81 @@
+"""Checksummed Parquet: every file this package writes, and how it is read back.
+
+Each data page carries a CRC-32 (Parquet page checksums), verified on every read, so a flipped
+bit in the data is an error instead of a value. The footer has no checksum of its own, so the
+column names written are stored (key `reuse.columns`) with the sha256 of them and of the `reuse`
+metadata JSON (key `reuse.sha256`), and checked too: a flipped bit can neither change a
+parameter nor rename a column. (Columns removed on purpose are left to the readers, which name
+the missing column.)
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import platform
+import datetime as _dt
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .atomic import atomic_path
+from .errors import RunFileError
+
+METADATA_KEY = b"reuse"
+COLUMNS_KEY = b"reuse.columns"
+DIGEST_KEY = b"reuse.sha256"
+
+log = logging.getLogger(__name__)
+
+
+def _digest(raw: bytes, columns: bytes) -> bytes:
+    return hashlib.sha256(raw + b"\n" + columns).hexdigest().encode()
+
+
+def write_table(table: pa.Table, meta: dict, path, sort_keys: bool = True) -> Path:
+    """Write `table` with `meta` under the `reuse` key, atomically, with page checksums."""
+    raw = json.dumps(meta, sort_keys=sort_keys).encode()
+    columns = json.dumps(table.column_names).encode()
+    table = table.replace_schema_metadata({METADATA_KEY: raw, COLUMNS_KEY: columns,
+                                           DIGEST_KEY: _digest(raw, columns)})
+    path = Path(path)
+    with atomic_path(path, suffix=".parquet.tmp") as tmp:
+        pq.write_table(table, tmp, write_page_checksum=True)
+    # when and where go to the log, never into the file: the same run gives the same bytes
+    log.info("wrote %s (%s UTC, host %s)", path, _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%S"),
+             platform.node())
+    return path
+
+
+def read_table(path) -> tuple[pa.Table, bytes | None]:
+    """The table (every page checksum verified) and its raw `reuse` metadata (digest verified)."""
+    path = Path(path)
+    try:
+        table = pq.read_table(path, page_checksum_verification=True)
+        names = table.column_names
+    except UnicodeDecodeError:
+        raise RunFileError(f"{path}: a column name is not valid UTF-8 (the file is corrupt; recompute it)") from None
+    except FileNotFoundError:
+        raise RunFileError(f"{path}: no such file") from None
+    except (OSError, pa.ArrowException) as exc:
+        text = str(exc)
+        if "checksum" in text.lower() or "crc" in text.lower():
+            raise RunFileError(f"{path}: a data page fails its checksum (the file is corrupt; "
+                               f"recompute it)") from None
+        raise RunFileError(f"{path}: not a readable Parquet file ({text.splitlines()[0] if text else exc!r})") \
+            from None
+    md = table.schema.metadata or {}
+    raw, columns, digest = md.get(METADATA_KEY), md.get(COLUMNS_KEY), md.get(DIGEST_KEY)
+    if raw is None or columns is None or digest is None:
+        return table, raw  # not written here (or edited by hand): the readers check what they need
+    if _digest(raw, columns) != digest:
+        raise RunFileError(f"{path}: metadata 'reuse' fails its sha256 'reuse.sha256' (the file is corrupt; "
+                           f"recompute it)")
+    written = json.loads(columns)
+    extra = [n for n in names if n not in written]
+    if extra:
+        raise RunFileError(f"{path}: column '{extra[0]}' is not one the file was written with "
+                           f"(the file is corrupt; recompute it)")
+    return table, raw

@@ -29,6 +29,8 @@ from . import __version__
 from .errors import RunFileError
 from .parquetio import read_table, write_table
 from .profiling import timed_function
+from .runcheck import check_effects as _check_effects, column as _column, is_int as _is_int, motor_columns  # noqa: F401
+from .runcheck import motor_dim as _motor_dim
 
 # run 2 added the forward model's prediction for goal-babbling commands (pred_dx, pred_dy,
 # pred_saliency); a version-1 run file reads with those all null
@@ -45,10 +47,6 @@ PREDICTION_COLUMNS = ("pred_dx", "pred_dy", "pred_saliency")
 MARKER_COLUMNS = ("marker_time_s", "marker_x", "marker_y", "marker_z")
 CELL_COLUMNS = ("cell_dx", "cell_dy", "cell_saliency")
 EVALUATION_COLUMNS = ("t", "error_mean", "error_median", "coverage_mm2")
-
-
-def motor_columns(dim: int) -> list[str]:
-    return [f"m{i:02d}" for i in range(dim)]
 
 
 # -- metadata -------------------------------------------------------------------------------
@@ -95,11 +93,6 @@ def make_metadata(schema: str, kind: str, *, task: dict | None, params: dict, se
 
 def _write(table: pa.Table, meta: dict, path) -> Path:
     return write_table(table, meta, path)
-
-
-def _is_int(value) -> bool:
-    """An integer in JSON, not a bool (``True == 1`` in Python)."""
-    return isinstance(value, int) and not isinstance(value, bool)
 
 
 # -- run (explore / reuse / replay) -----------------------------------------------------------
@@ -210,74 +203,6 @@ def _open(path, schema: str) -> tuple[pa.Table, dict]:
     return table, meta
 
 
-_TYPES = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(), "string": pa.string()}
-
-
-def _column(path, table: pa.Table, name: str, kind: str, nullable: bool = False) -> np.ndarray:
-    if name not in table.column_names:
-        raise RunFileError(f"{path}: column '{name}' is missing (expected {_TYPES[kind]})")
-    col = table.column(name)
-    if col.type != _TYPES[kind]:
-        raise RunFileError(f"{path}: column '{name}' has type {col.type}, expected {_TYPES[kind]}")
-    nulls = col.is_null()
-    if not nullable and col.null_count:
-        row = int(np.flatnonzero(nulls.to_numpy(zero_copy_only=False))[0])
-        raise RunFileError(f"{path}: column '{name}' row {row} is null, expected a value")
-    if kind == "float":
-        values = col.to_numpy(zero_copy_only=False).astype(float)  # nulls -> NaN
-        bad = ~np.isfinite(values) & ~nulls.to_numpy(zero_copy_only=False)
-        if bad.any():
-            row = int(np.flatnonzero(bad)[0])
-            raise RunFileError(f"{path}: column '{name}' row {row} is {values[row]}, expected a finite number")
-        return values
-    if kind == "int" and nullable:
-        return np.array([-1 if v is None else v for v in col.to_pylist()], dtype=np.int64)
-    if kind == "string":
-        return np.array(col.to_pylist(), dtype=object)
-    return col.to_numpy(zero_copy_only=False)
-
-
-def _motor_dim(path, table: pa.Table, expected: int | None) -> int:
-    names = [c for c in table.column_names if len(c) == 3 and c[0] == "m" and c[1:].isdigit()]
-    dim = len(names)
-    if names != motor_columns(dim):
-        full = motor_columns(max(int(c[1:]) for c in names) + 1)
-        missing = [c for c in full if c not in names]
-        if missing:
-            raise RunFileError(f"{path}: column '{missing[0]}' is missing (expected motor columns "
-                               f"m00..{full[-1]} with none left out)")
-        wrong = next(i for i, (a, b) in enumerate(zip(names, full)) if a != b)
-        raise RunFileError(f"{path}: column '{names[wrong]}' is motor column {wrong}, expected "
-                           f"'{full[wrong]}' (motor columns m00..{full[-1]} in order)")
-    if dim == 0:
-        raise RunFileError(f"{path}: column 'm00' is missing (expected motor columns m00..)")
-    if expected is not None and dim != expected:
-        raise RunFileError(f"{path}: motor dimension is {dim} (m00..m{dim - 1:02d}), expected {expected} "
-                           f"(m00..m{expected - 1:02d}) as in the target motor space")
-    return dim
-
-
-def _check_effects(path, effects: np.ndarray, task) -> None:
-    """Saliency is 0 or 1; a displacement keeps the object inside its arena (docs/method.md)."""
-    wrong = np.flatnonzero((effects[:, 2] != 0.0) & (effects[:, 2] != 1.0))
-    if wrong.size:
-        r = int(wrong[0])
-        raise RunFileError(f"{path}: column 'saliency' row {r} is {float(effects[r, 2])!r}, expected 0 or 1")
-    from .task import Task
-    from .errors import ConfigError
-
-    try:
-        box = np.asarray(Task.from_dict(task).displacement_bounds, float)
-    except ConfigError:
-        return  # a bad task is named by the stage that uses it
-    for i, name in enumerate(EFFECT_COLUMNS[:2]):
-        out = np.flatnonzero((effects[:, i] < box[i, 0]) | (effects[:, i] > box[i, 1]))
-        if out.size:
-            r = int(out[0])
-            raise RunFileError(f"{path}: column '{name}' row {r} is {float(effects[r, i])!r} mm, expected a "
-                               f"displacement in [{box[i, 0]:g}, {box[i, 1]:g}] (the object stays in its arena)")
-
-
 @timed_function("parquet_io")
 def read_run(path, motor_dim: int | None = None) -> Loaded:
     """Validated run file; ``columns`` holds commands (n, d), effects (n, 3), goals, etc."""
@@ -315,7 +240,7 @@ def read_run(path, motor_dim: int | None = None) -> Loaded:
         raise RunFileError(f"{path}: column 'source_row' row {r} is "
                            f"{'null' if is_reuse[r] else source_row[r]}, expected "
                            f"{'a row index' if is_reuse[r] else 'null'} for strategy {strategy[r]!r}")
-    _check_effects(path, effects, meta["task"])
+    _check_effects(path, effects, meta["task"], EFFECT_COLUMNS)
     truncated = _column(path, table, "truncated", "bool")
     cols = {"t": t, "strategy": strategy, "commands": commands, "effects": effects, "goals": goals,
             "predictions": predictions, "source_row": source_row, "truncated": truncated}

@@ -46,6 +46,7 @@ def test_out_equal_to_an_input_is_refused_and_the_input_kept(run_file, bins_file
         (["transfer", "--source", str(run_file), "--out", str(run_file)], "--source"),
         (["transfer", "--source", str(run_file), "--out", str(link)], "--source"),  # through a symlink
         (["evaluate", "--task", "cube", "--run", str(run_file), "--out", str(run_file)], "--run"),
+        (["replay", "--task", "ball", "--run", str(run_file), "--out", str(link)], "--run"),
         (["reuse", "--task", "ball", "--bins", str(bins_file), "--seed", "1", "--n", "5", "--k-boot", "5",
           "--out", str(bins_file)], "--bins"),
         (["reuse", "--task", "ball", "--bins", str(bins_file), "--seed", "1", "--n", "5", "--k-boot", "5",

@@ -6,6 +6,7 @@ import signal
 import sys
 
 from ..errors import ReuseError
+from .guards import guarded
 
 
 def register(subparsers) -> None:
@@ -78,6 +79,7 @@ def run_emulate_bus(args) -> int:
     return 0
 
 
+@guarded("--run")
 def run_replay(args) -> int:
     from ..hardware.replay import replay_run
     from ..task import resolve_task

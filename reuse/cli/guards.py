@@ -5,17 +5,23 @@
 - The output must be creatable: its temp file is tried now, not after the whole run.
 - One run per output: an exclusive lock beside it for the life of the run.
 - Arguments that argparse checks one by one but that only make sense together.
+
+The run's duration goes to the log (never into the output, which must not depend on the time).
 """
 
 from __future__ import annotations
 
 import functools
+import logging
 import os
+import time
 from pathlib import Path
 
 from ..atomic import check_output
 from ..errors import CommandError
 from ..journal import OutputLock
+
+log = logging.getLogger(__name__)
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -66,7 +72,10 @@ def guarded(*input_flags: str):
             inputs["--tasks-file"] = _tasks_file(args)
             check_not_input(args.out, inputs)
             check_output(args.out, suffix=".parquet.tmp")
+            start = time.monotonic()
             with OutputLock(args.out):
-                return handler(args)
+                status = handler(args)
+            log.info("%s: %s finished in %.1f s", args.out, handler.__name__, time.monotonic() - start)
+            return status
         return run
     return wrap

@@ -224,3 +224,21 @@ def test_config_values_are_typed_by_the_schema():
                                   "plots": {"palette": "10", "early_window": ["5", "6"]}})
     assert cfg["grid"]["cells"] == 10 and cfg["evaluation"]["test_seed"] is None
     assert cfg["plots"]["palette"] == "10" and cfg["plots"]["early_window"] == [5, 6]  # a string stays one
+
+
+def test_schema_defaults_are_the_cli_defaults():
+    """Every key the workflow turns into a flag is a flag of the CLI, with the schema's default:
+    the learner block for explore and reuse, the evaluation block for evaluate."""
+    from reuse.cli import build_parser
+
+    parser = build_parser()
+    props = SCHEMA["properties"]
+    for stage in ("explore", "reuse"):
+        extra = ["--bins", "b.parquet"] if stage == "reuse" else []
+        args = vars(parser.parse_args([stage, "--task", "cube", "--seed", "0", "--out", "o.parquet", *extra]))
+        for key, sub in props["learner"]["properties"].items():
+            assert args[key] == sub["default"], f"{stage} --{key.replace('_', '-')}"
+        assert args["k_boot"] == props["explore"]["properties"]["k_boot"]["default"]
+    args = vars(parser.parse_args(["evaluate", "--task", "cube", "--run", "r.parquet", "--out", "o.parquet"]))
+    for key, sub in props["evaluation"]["properties"].items():
+        assert args[key] == sub["default"], f"evaluate --{key.replace('_', '-')}"

@@ -82,7 +82,7 @@ def explore_command(port, tmp_path):
     hw = tmp_path / "hardware.yaml"
     hw.write_text(f"bus: {{packet_timeout_ms: {TIMEOUT_MS}}}\n")  # widened for the test only
     out = tmp_path / "runs" / "explore.parquet"
-    cmd = [sys.executable, "-m", "reuse", "explore", "--task", "cube45", "--seed", "4", "--n", "2",
+    cmd = [sys.executable, "-m", "reuse", "explore", "--task", "cube45", "--seed", "4", "--n", "2", "--k-boot", "2",
            "--backend", "hardware", "--port", port, "--hardware-config", str(hw), "--out", str(out)]
     return cmd, out, out.with_name(out.name + ".hardware")  # where the explore CLI journals
 

@@ -192,11 +192,14 @@ def test_schema_defaults_are_the_exploration_params():
 
 def test_task_keys_are_the_task_model():
     """Every key of reuse.task.Task (and its physics) is a typed key of the schema, no more."""
-    from reuse.task import Physics, Task
+    from reuse.task import _PHYSICS_RANGES, Physics, Task
 
     task_schema = SCHEMA["properties"]["tasks"]["additionalProperties"]["properties"]
     assert {f.name for f in dataclasses.fields(Task)} - {"name"} == set(task_schema) - set(wfconfig.WORKFLOW_TASK_KEYS)
     assert {f.name for f in dataclasses.fields(Physics)} == set(task_schema["physics"]["properties"])
+    # the ranges Task.from_dict checks are the schema's
+    assert {k: (v["minimum"], v["maximum"]) for k, v in task_schema["physics"]["properties"].items()} == \
+        {k: tuple(r) for k, r in _PHYSICS_RANGES.items()}
 
 
 @pytest.mark.parametrize("name", ["cube", "ball", "cube2"])

@@ -4,6 +4,7 @@ TRANSFER, evaluation and plots and never produces."""
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -82,4 +83,5 @@ def test_recorded_runs_feed_transfer_evaluation_and_plots(tmp_path):
     (wd / hw).unlink()
     proc = snakemake(wd, "-n", check=False)
     assert proc.returncode != 0
-    assert "config error: key 'tasks.ball.runs_dir': folder 'recorded/ball' holds 0 run files" in proc.stdout + proc.stderr
+    assert re.search(r"config error: config/override0\.yaml:\d+: key 'tasks.ball.runs_dir': folder 'recorded/ball' "
+                     r"holds 0 run files", proc.stdout + proc.stderr)

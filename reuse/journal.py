@@ -46,8 +46,12 @@ class Journal:
     @classmethod
     def create(cls, path, header: dict, fsync: bool = True) -> "Journal":
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        j = cls(path, open(path, "w", encoding="utf-8"), fsync)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fh = open(path, "w", encoding="utf-8")
+        except OSError as exc:
+            raise OutputError(f"{path}: cannot create the journal ({exc.strerror})") from None
+        j = cls(path, fh, fsync)
         j.write({"journal_version": JOURNAL_VERSION, **header})
         return j
 

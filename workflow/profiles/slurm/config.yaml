@@ -1,4 +1,5 @@
-# SLURM profile (snakemake-executor-plugin-slurm):
+# SLURM profile (snakemake-executor-plugin-slurm, from environment-slurm.txt):
+#   pip install -r environment.txt -r environment-slurm.txt
 #   snakemake --workflow-profile workflow/profiles/slurm all
 # Adapt slurm_partition and slurm_account (add `slurm_account: NAME` below, or pass
 # --slurm-no-account) to your cluster; see docs/workflow.md. Short runs are grouped so that

@@ -2,7 +2,8 @@
 
 One 1-D DMP per joint (Kulvicius 2012 "joining" variant as in DmpBbo), start = goal = 0.
 The spring-damper is linear and time invariant, so the explicit Euler recursion is an IIR
-filter driven by the forcing term; scipy.signal.lfilter runs it for all joints at once.
+filter driven by the forcing term, run for all joints at once (the arithmetic of
+scipy.signal.lfilter, compiled: reuse._iir_kernel).
 """
 
 from __future__ import annotations
@@ -11,7 +12,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.signal import lfilter
 
 from .errors import CommandError
 from .robot import JOINT_RANGES_DEG, N_JOINTS  # the one robot description
@@ -138,7 +138,9 @@ def _euler_filter(params: DmpParams) -> tuple[np.ndarray, np.ndarray]:
 def integrate(command, params: DmpParams = DEFAULT_DMP) -> np.ndarray:
     """DMP state y_j on the sample grid, shape (n_samples, 6), in DMP units."""
     num, den = _grid(params)[2]
-    return lfilter(num, den, forcing(np.asarray(command, dtype=float), params), axis=0)
+    from ._iir_kernel import lfilter_columns  # numba loads with the first episode
+
+    return lfilter_columns(num, den, forcing(np.asarray(command, dtype=float), params))
 
 
 def joint_trajectories(command, params: DmpParams = DEFAULT_DMP,

@@ -66,10 +66,29 @@ def read_table(path) -> tuple[pa.Table, bytes | None]:
                                f"recompute it)") from None
         raise RunFileError(f"{path}: not a readable Parquet file ({text.splitlines()[0] if text else exc!r})") \
             from None
-    md = table.schema.metadata or {}
+    return table, _verified(path, table.schema.metadata or {}, names)
+
+
+def read_metadata(path) -> bytes | None:
+    """Only the raw `reuse` metadata (digest verified), without reading any page."""
+    path = Path(path)
+    try:
+        schema = pq.read_schema(path)
+        names = schema.names
+    except UnicodeDecodeError:
+        raise RunFileError(f"{path}: a column name is not valid UTF-8 (the file is corrupt; recompute it)") from None
+    except FileNotFoundError:
+        raise RunFileError(f"{path}: no such file") from None
+    except (OSError, pa.ArrowException) as exc:
+        raise RunFileError(f"{path}: not a readable Parquet file ({str(exc).splitlines()[0] if str(exc) else exc!r})") \
+            from None
+    return _verified(path, schema.metadata or {}, names)
+
+
+def _verified(path, md: dict, names) -> bytes | None:
     raw, columns, digest = md.get(METADATA_KEY), md.get(COLUMNS_KEY), md.get(DIGEST_KEY)
     if raw is None or columns is None or digest is None:
-        return table, raw  # not written here (or edited by hand): the readers check what they need
+        return raw  # not written here (or edited by hand): the readers check what they need
     if _digest(raw, columns) != digest:
         raise RunFileError(f"{path}: metadata 'reuse' fails its sha256 'reuse.sha256' (the file is corrupt; "
                            f"recompute it)")
@@ -78,4 +97,4 @@ def read_table(path) -> tuple[pa.Table, bytes | None]:
     if extra:
         raise RunFileError(f"{path}: column '{extra[0]}' is not one the file was written with "
                            f"(the file is corrupt; recompute it)")
-    return table, raw
+    return raw

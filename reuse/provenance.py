@@ -58,13 +58,14 @@ def package_versions() -> dict:
 def file_metadata(path: Path) -> dict | None:
     """The `reuse` metadata of a Parquet file, or a JSON file's own object; None otherwise."""
     if path.suffix == ".parquet":
-        import pyarrow.parquet as pq
+        from .parquetio import read_metadata
 
         try:
-            raw = (pq.read_schema(path).metadata or {}).get(b"reuse")
-        except Exception as exc:  # noqa: BLE001 - pyarrow raises several kinds
-            raise ProvenanceError(f"{path}: not a readable Parquet file ({exc})") from None
-        return json.loads(raw) if raw else None
+            raw = read_metadata(path)
+            return json.loads(raw) if raw else None
+        except (ReuseError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ProvenanceError(f"{path}: not a readable Parquet file ({exc})" if not isinstance(exc, ReuseError)
+                                  else str(exc)) from None
     if path.suffix == ".json":
         try:
             data = json.loads(path.read_text())

@@ -81,3 +81,15 @@ def test_trajectory_files_are_checksummed_too(tmp_path):
     path.write_bytes(bytes(data))
     with pytest.raises(RunFileError, match="traj.parquet: a data page fails its checksum"):
         read_trajectory(path)
+
+
+def test_lineage_reads_only_verified_metadata(run_file):
+    from reuse.provenance import ProvenanceError, file_metadata
+
+    assert file_metadata(run_file)["seed"] == 7
+    table = pq.read_table(run_file)
+    md = dict(table.schema.metadata)
+    pq.write_table(table.replace_schema_metadata({**md, b"reuse": md[b"reuse"].replace(b'"seed": 7', b'"seed": 3')}),
+                   run_file)
+    with pytest.raises(ProvenanceError, match="run.parquet: metadata 'reuse' fails its sha256"):
+        file_metadata(run_file)

@@ -39,6 +39,10 @@ explore:
 # REUSE: probability that a motor-babbling step becomes reuse babbling.
 reuse:
   p_transfer: 0.5
+  abandon:                # off: the paper's REUSE. On: stop reuse babbling once it proves unproductive
+    enabled: false
+    window: 30            # reuse steps observed before deciding
+    min_salient_fraction: 0.1  # keep reusing when at least this fraction of them touched the object
 
 # Sensory grid of goal babbling and of TRANSFER.
 grid:
@@ -55,6 +59,8 @@ learner:
   inverse_objective: squared
   inverse_maxls: 5        # line-search evaluations per L-BFGS-B iteration
   saliency_weight: 1000.0 # saliency residual weight in the inverse objective (original 0/1000 scale)
+  kind: lwlr-lbfgsb       # lwlr-lbfgsb (the paper's) | nn-mutate (the authors' follow-up)
+  mutation: 0.05          # nn-mutate: perturbation half-width, fraction of each motor range
 
 # Nearest-neighbour evaluation (docs/method.md section 5).
 evaluation:

@@ -50,6 +50,25 @@ def test_chain_files_are_valid_and_linked(chain):
     assert ev.columns["test_goals"].shape == (150, 3)
 
 
+def test_learner_and_abandon_flags_reach_the_run(chain):
+    out = chain / "nn.parquet"
+    assert main(["reuse", "--task", "ball", "--bins", str(chain / "bins.parquet"), "--seed", "5", *SMALL,
+                 "--learner", "nn-mutate", "--mutation", "0.1", "--abandon", "--abandon-window", "12",
+                 "--abandon-min-salient-fraction", "0.95", "--saliency-weight", "1", "--out", str(out)]) == 0
+    run = read_run(out)
+    p = run.meta["params"]
+    assert (p["learner"], p["mutation"], p["abandon"], p["abandon_window"]) == ("nn-mutate", 0.1, True, 12)
+    assert p["abandon_min_salient_fraction"] == 0.95 and p["saliency_weight"] == 1.0
+    reused = np.flatnonzero(run.columns["strategy"] == "reuse")
+    stopped = run.meta["reuse_abandoned_at"]
+    # abandoned after 12 reuse steps unless at least 95 % of them touched the ball
+    assert (stopped is None and len(reused) > 12) or (stopped == reused[11] + 1 and len(reused) == 12)
+    goal = np.isin(run.columns["strategy"], ["goal-random", "goal-cell"])
+    assert goal.any() and not np.isnan(run.columns["predictions"][goal]).any()
+    with pytest.raises(SystemExit):
+        main(["explore", "--task", "ball", "--seed", "1", "--learner", "newton", "--out", str(out)])
+
+
 def test_evaluation_can_be_recomputed_from_the_metadata_and_reexecuted(chain):
     ev = read_evaluation(chain / "ev.parquet")
     effects = read_run(chain / "tgt.parquet").columns["effects"]
@@ -84,8 +103,9 @@ def test_help_documents_every_parameter(capsys):
     for cmd, flags in {
         "explore": ["--task", "--seed", "--n", "--k-boot", "--p-goal", "--p-random", "--grid-cells",
                     "--saliency-cells", "--lwlr-k", "--inverse-maxiter", "--inverse-ftol", "--inverse-gtol",
-                    "--inverse-gradient", "--inverse-objective", "--inverse-maxls", "--saliency-weight", "--out", "--resume", "--backend", "--port", "--hardware-config"],
-        "reuse": ["--bins", "--p-transfer", "--k-boot", "--p-goal", "--p-random", "--resume"],
+                    "--inverse-gradient", "--inverse-objective", "--inverse-maxls", "--saliency-weight", "--learner", "--mutation", "--out", "--resume", "--backend", "--port", "--hardware-config"],
+        "reuse": ["--bins", "--p-transfer", "--k-boot", "--p-goal", "--p-random", "--resume", "--abandon",
+                  "--abandon-window", "--abandon-min-salient-fraction", "--learner"],
         "transfer": ["--source", "--out", "--grid-cells", "--saliency-cells"],
         "evaluate": ["--task", "--run", "--out", "--n-goals", "--coverage-radius-mm", "--reexecute"],
     }.items():

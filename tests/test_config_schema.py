@@ -178,13 +178,19 @@ def test_schema_defaults_are_the_exploration_params():
     from reuse.exploration.explore import ExplorationParams
 
     props = SCHEMA["properties"]
-    field = {"explore": lambda k: k, "reuse": lambda k: k, "learner": lambda k: k,
+    field = {"explore": lambda k: k, "reuse": lambda k: k, "learner": lambda k: {"kind": "learner"}.get(k, k),
              "grid": lambda k: {"cells": "grid_cells", "saliency_cells": "saliency_cells"}[k]}
     defaults = {f.name: f.default for f in dataclasses.fields(ExplorationParams)}
     seen = {"n"}
     assert props["n"]["default"] == defaults["n"]
     for section, name_of in field.items():
         for key, sub in props[section]["properties"].items():
+            if (section, key) == ("reuse", "abandon"):  # reuse.abandon.enabled/window/... -> abandon, abandon_window
+                for k, s in sub["properties"].items():
+                    name = "abandon" if k == "enabled" else f"abandon_{k}"
+                    assert s["default"] == defaults[name], f"reuse.abandon.{k}"
+                    seen.add(name)
+                continue
             assert sub["default"] == defaults[name_of(key)], f"{section}.{key}"
             seen.add(name_of(key))
     assert seen == set(defaults)  # every parameter of a run is configurable

@@ -100,12 +100,17 @@ def test_p_transfer_reruns_reuse_evaluations_and_plots_only(tiny):
     assert jobs == reuse(*PAIRS) | eval_reuse(*PAIRS) | ALL_PLOTS
 
 
+def test_abandon_reruns_reuse_evaluations_and_plots_only(tiny):
+    jobs = dry_run_jobs(tiny, extra_configs=_with(tiny, "ab", {"reuse": {"abandon": {"enabled": True}}}))
+    assert jobs == reuse(*PAIRS) | eval_reuse(*PAIRS) | ALL_PLOTS
+
+
 def test_k_boot_reruns_everything_downstream_of_exploration(tiny):
     jobs = dry_run_jobs(tiny, extra_configs=_with(tiny, "kb", {"explore": {"k_boot": 25}}))
     assert jobs == EVERYTHING
 
 
-@pytest.mark.parametrize("key,value", [("saliency_weight", 1.0), ("inverse_maxls", 7)])
+@pytest.mark.parametrize("key,value", [("saliency_weight", 1.0), ("inverse_maxls", 7), ("kind", "nn-mutate")])
 def test_learner_option_reruns_explorations_reuse_evaluations_and_plots(tiny, key, value):
     jobs = dry_run_jobs(tiny, extra_configs=_with(tiny, key, {"learner": {key: value}}))
     assert jobs == (explore(*TASKS) | transfer("cube", "ball") | reuse(*PAIRS) | eval_explore(*TASKS)

@@ -46,7 +46,7 @@ def test_learner_flags_are_every_key_of_the_block():
     flags = learner_flags(cfg["learner"])
     assert flags == ("--inverse-maxiter 500 --inverse-ftol 1e-05 --inverse-gtol 0.001 "
                      "--inverse-gradient analytic --inverse-objective squared --inverse-maxls 5 "
-                     "--saliency-weight 1000.0")
+                     "--saliency-weight 1000.0 --learner lwlr-lbfgsb --mutation 0.05")
     # a key the schema does not know yet still becomes its flag; null means the CLI default
     assert learner_flags({**cfg["learner"], "lwlr_k": 29, "new_key": "x"}).split()[:2] == ["--lwlr-k", "29"]
     assert learner_flags({**cfg["learner"], "new_key": "x"}).endswith("--new-key x")

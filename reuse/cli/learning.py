@@ -16,6 +16,8 @@ import numpy as np
 
 from ..errors import ConfigError, RunFileError
 from ..learning.inverse import MAXLS, SALIENCY_WEIGHT
+from ..learning.learners import LEARNERS
+from ..learning.nn_mutate import MUTATION
 from .guards import guarded
 
 DEFAULTS = dict(n=1000, k_boot=300, p_goal=0.9, p_random=0.8, p_transfer=0.5, grid_cells=20,
@@ -38,6 +40,7 @@ def _checked(convert, ok, expected: str):
 _probability = _checked(float, lambda v: 0.0 <= v <= 1.0, "a probability in [0, 1]")
 _positive_int = _checked(int, lambda v: v >= 1, "a positive integer")
 _non_negative_int = _checked(int, lambda v: v >= 0, "an integer >= 0")
+_fraction = _checked(float, lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]")
 _positive_float = _checked(float, lambda v: v > 0 and np.isfinite(v), "a positive number")
 
 
@@ -89,6 +92,20 @@ def _exploration_args(p, reuse: bool):
     p.add_argument("--saliency-weight", type=_positive_float, default=SALIENCY_WEIGHT,
                    help=f"weight of the saliency residual in the inverse objective (default {SALIENCY_WEIGHT:g}, "
                         "the original code's 0/1000 saliency scale; 1 weighs contact like 1 mm)")
+    p.add_argument("--learner", choices=tuple(LEARNERS), default="lwlr-lbfgsb",
+                   help="the learner: lwlr-lbfgsb (the paper's LWLR + L-BFGS-B, default) or nn-mutate "
+                        "(nearest effect's command, perturbed uniformly)")
+    p.add_argument("--mutation", type=_fraction, default=MUTATION,
+                   help=f"nn-mutate: half-width of the uniform perturbation, as a fraction of each motor "
+                        f"range (default {MUTATION:g})")
+    if reuse:
+        p.add_argument("--abandon", action="store_true",
+                       help="stop reuse babbling for the rest of the run when fewer than a fraction of the "
+                            "first reused commands were salient (off by default: the paper's algorithm)")
+        p.add_argument("--abandon-window", type=_positive_int, default=30,
+                       help="reuse steps observed before deciding (default 30)")
+        p.add_argument("--abandon-min-salient-fraction", type=_fraction, default=0.1,
+                       help="reuse is kept when at least this fraction of those steps was salient (default 0.1)")
     p.add_argument("--out", required=True, metavar="RUN.parquet", help="run file to write")
     p.add_argument("--resume", action="store_true",
                    help="continue from the journal RUN.parquet.journal of a killed run")
@@ -193,7 +210,9 @@ def _params(args, reuse: bool):
         inverse_maxiter=args.inverse_maxiter, inverse_ftol=args.inverse_ftol,
         inverse_gtol=args.inverse_gtol, inverse_gradient=args.inverse_gradient,
         inverse_objective=args.inverse_objective, inverse_maxls=args.inverse_maxls,
-        saliency_weight=args.saliency_weight)
+        saliency_weight=args.saliency_weight, learner=args.learner, mutation=args.mutation,
+        **({"abandon": args.abandon, "abandon_window": args.abandon_window,
+            "abandon_min_salient_fraction": args.abandon_min_salient_fraction} if reuse else {}))
 
 
 @guarded()

@@ -4,9 +4,10 @@ For t in 0..n-1: if t < K_boot or RANDOM() >= p_goal, motor babbling (or, in REU
 babbling with probability p_transfer); otherwise goal babbling. Goal babbling draws a goal
 uniformly in S with probability p_random (strategy "goal-random"), else uniformly in one of the
 grid cells holding a salient observed effect ("goal-cell"); the goal's saliency is always 1 and
-the command is the L-BFGS-B inverse of the LWLR forward model. Before any salient effect exists
-there is no cell to pick, so such a step falls back to a random goal and is recorded as
-"goal-random" (what actually happened).
+the command is the learner's inverse (reuse.learning.learners; by default L-BFGS-B on the LWLR
+forward model). Before any salient effect exists there is no cell to pick, so such a step falls
+back to a random goal and is recorded as "goal-random" (what actually happened). The
+nn-mutate learner draws its mutation after the goal, from the same generator.
 
 All randomness comes from one numpy Generator, drawn in a fixed order per step: the p_goal
 draw (only when t >= K_boot), then the p_transfer draw (REUSE, motor steps only), then the
@@ -21,10 +22,15 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from ..errors import ConfigError
-from ..learning.inverse import GRADIENTS, MAXLS, OBJECTIVES, SALIENCY_WEIGHT, LBFGSBInverse
-from ..learning.lwlr import LWLRForwardModel
+from ..learning.inverse import GRADIENTS, MAXLS, OBJECTIVES, SALIENCY_WEIGHT
+from ..learning.learners import LEARNERS, make_learner
+from ..learning.nn_mutate import MUTATION
 from ..runfiles import Step
+from .abandon import AbandonRule
 from .grid import SensoryGrid
+
+# parameters that only REUSE uses (left out of an EXPLORE run's parameters)
+REUSE_ONLY = ("p_transfer", "abandon", "abandon_window", "abandon_min_salient_fraction")
 
 
 @dataclass(frozen=True)
@@ -46,17 +52,22 @@ class ExplorationParams:
     inverse_objective: str = "squared"
     inverse_maxls: int = MAXLS
     saliency_weight: float = SALIENCY_WEIGHT  # of the inverse objective's saliency residual
+    learner: str = "lwlr-lbfgsb"  # a key of reuse.learning.learners.LEARNERS
+    mutation: float = MUTATION  # nn-mutate: perturbation half-width, fraction of each range
+    abandon: bool = False  # REUSE only: stop reuse babbling when it proves unproductive
+    abandon_window: int = 30
+    abandon_min_salient_fraction: float = 0.1
 
     def __post_init__(self):
-        for name in ("n", "grid_cells", "saliency_cells", "inverse_maxiter", "inverse_maxls"):
+        for name in ("n", "grid_cells", "saliency_cells", "inverse_maxiter", "inverse_maxls", "abandon_window"):
             if int(getattr(self, name)) < 1:
                 raise ConfigError(f"parameter '{name}' is {getattr(self, name)!r}, expected an integer >= 1")
         if self.k_boot < 0:
             raise ConfigError(f"parameter 'k_boot' is {self.k_boot!r}, expected an integer >= 0")
-        for name in ("p_goal", "p_random", "p_transfer"):
+        for name in ("p_goal", "p_random", "p_transfer", "mutation", "abandon_min_salient_fraction"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
-                raise ConfigError(f"parameter '{name}' is {v!r}, expected a probability in [0, 1]")
+                raise ConfigError(f"parameter '{name}' is {v!r}, expected a number in [0, 1]")
         if self.lwlr_k is not None and self.lwlr_k < 1:
             raise ConfigError(f"parameter 'lwlr_k' is {self.lwlr_k!r}, expected an integer >= 1 or none")
         for name in ("inverse_ftol", "inverse_gtol", "saliency_weight"):
@@ -65,6 +76,8 @@ class ExplorationParams:
         if self.inverse_objective not in OBJECTIVES:
             raise ConfigError(f"parameter 'inverse_objective' is {self.inverse_objective!r}, expected one of "
                               f"{list(OBJECTIVES)}")
+        if self.learner not in LEARNERS:
+            raise ConfigError(f"parameter 'learner' is {self.learner!r}, expected one of {list(LEARNERS)}")
         if self.inverse_gradient not in GRADIENTS:
             raise ConfigError(f"parameter 'inverse_gradient' is {self.inverse_gradient!r}, expected one of "
                               f"{list(GRADIENTS)}")
@@ -72,7 +85,8 @@ class ExplorationParams:
     def to_dict(self, kind: str = "reuse") -> dict:
         d = asdict(self)
         if kind == "explore":
-            d.pop("p_transfer")
+            for name in REUSE_ONLY:
+                d.pop(name)
         return d
 
     @classmethod
@@ -109,11 +123,9 @@ class Explorer:
         self.bins = bins
         self.motor_bounds = np.asarray(env.motor_bounds, dtype=float)
         self.sensory_bounds = np.asarray(env.sensory_bounds, dtype=float)
-        self.model = LWLRForwardModel(self.motor_bounds, k=params.lwlr_k, capacity=max(params.n, 1))
-        self.inverse = LBFGSBInverse(self.model, maxiter=params.inverse_maxiter, ftol=params.inverse_ftol,
-                                     gtol=params.inverse_gtol, gradient=params.inverse_gradient,
-                                     objective=params.inverse_objective, maxls=params.inverse_maxls,
-                                     saliency_weight=params.saliency_weight)
+        self.learner = make_learner(params, self.motor_bounds, rng)
+        self.abandon = AbandonRule(params.abandon_window, params.abandon_min_salient_fraction) \
+            if params.abandon and bins is not None else None
         # goal cells: the (dx, dy) grid; an effect is salient when it falls in the upper
         # saliency cell of the 3-D grid (saliency >= 0.5 for 2 cells)
         self.goal_grid = SensoryGrid(self.sensory_bounds[:2], [params.grid_cells] * 2)
@@ -130,7 +142,7 @@ class Explorer:
         if step.t != self.t:
             raise ValueError(f"step t={step.t} arrives at position {self.t}")
         self.steps.append(step)
-        self.model.update(step.command, step.effect)
+        self.learner.observe(step.command, step.effect)
         if self._sal_grid.index(step.effect[2:])[0] == self.params.saliency_cells - 1 \
                 and self.params.saliency_cells > 1:
             cell = int(self.goal_grid.flat(self.goal_grid.index(step.effect[:2])))
@@ -139,6 +151,13 @@ class Explorer:
                 self.salient_cells.insert(i, cell)
         if step.strategy == "reuse" and self.bins is not None:
             self.bins.remove(step.source_row)
+        if self.abandon is not None:
+            self.abandon.observe(step.t, step.strategy, step.effect)
+
+    @property
+    def reuse_abandoned_at(self) -> int | None:
+        """The first step at which reuse babbling was switched off, or None."""
+        return None if self.abandon is None else self.abandon.stopped_at
 
     def choose(self) -> tuple[str, np.ndarray, np.ndarray | None, int | None, np.ndarray | None]:
         """(strategy, command, goal, source_row, prediction) for the next step.
@@ -148,7 +167,8 @@ class Explorer:
         p, rng = self.params, self.rng
         # with no observation yet (K_boot = 0) there is no model to invert: motor babbling
         if self.t < p.k_boot or self.t == 0 or rng.random() >= p.p_goal:
-            if self.bins is not None and rng.random() < p.p_transfer:
+            p_transfer = 0.0 if self.reuse_abandoned_at is not None else p.p_transfer
+            if self.bins is not None and rng.random() < p_transfer:
                 from .reuse import reuse_babbling
 
                 drawn = reuse_babbling(rng, self.bins)
@@ -157,8 +177,8 @@ class Explorer:
                     return "reuse", command, None, source_row, None
             return "motor", motor_babbling(rng, self.motor_bounds), None, None, None
         strategy, goal = goal_babbling(rng, p.p_random, self.sensory_bounds, self.goal_grid, self.salient_cells)
-        command = self.inverse.infer(goal)
-        return strategy, command, goal, None, self.model.predict(command)
+        command, prediction = self.learner.infer(goal)
+        return strategy, command, goal, None, prediction
 
     def step(self) -> Step:
         strategy, command, goal, source_row, prediction = self.choose()

@@ -3,6 +3,8 @@
 Every motor-babbling step (the K_boot phase included) becomes, with probability p_transfer,
 reuse babbling: a non-empty bin drawn uniformly, then one of its commands drawn uniformly and
 removed (without replacement). Once every bin is exhausted the step is motor babbling.
+With ``abandon`` on (off by default), reuse babbling stops for the rest of the run once the first
+reused commands have proven unproductive (reuse.exploration.abandon).
 """
 
 from __future__ import annotations

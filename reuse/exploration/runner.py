@@ -82,6 +82,8 @@ def run_to_file(kind: str, env, params: ExplorationParams, seed: int, out, *, bi
         journal.close()
         if bar is not None:
             bar.close()
+    if kind == "reuse":  # the first step without reuse babbling, null if reuse never stopped
+        extra_meta = {"reuse_abandoned_at": explorer.reuse_abandoned_at, **(extra_meta or {})}
     meta = make_metadata("run", kind, task=task, params=header["params"], seed=int(seed),
                          backend=env.backend, inputs=inputs,
                          environment=_plain(env.describe()) if hasattr(env, "describe") else None,

@@ -31,16 +31,29 @@ def _flag_value(value, schema: dict) -> str:
     return str(value)
 
 
+# config keys whose CLI flag is not their own name
+FLAG_OF = {"kind": "learner"}
+
+
 def learner_flags(learner: dict, schema: dict | None = None) -> str:
-    """Every key of the `learner` block as its CLI flag (`inverse_maxiter` -> `--inverse-maxiter`),
-    in the schema's order; a null value means the CLI's default and gives no flag."""
+    """Every key of the `learner` block as its CLI flag (`inverse_maxiter` -> `--inverse-maxiter`,
+    `kind` -> `--learner`), in the schema's order; a null value means the CLI's default and gives
+    no flag."""
     props = (schema or wfconfig.schema())["properties"]["learner"]["properties"]
     order = list(props) + sorted(set(learner) - set(props))
     return " ".join(
-        f"--{key.replace('_', '-')} {_flag_value(learner[key], props.get(key, {}))}"
+        f"--{FLAG_OF.get(key, key).replace('_', '-')} {_flag_value(learner[key], props.get(key, {}))}"
         for key in order
         if learner.get(key) is not None
     )
+
+
+def abandon_flags(ab: dict) -> str:
+    """REUSE's abandon rule (`reuse.abandon`) as CLI flags; empty when off."""
+    if not ab["enabled"]:
+        return ""
+    return (f"--abandon --abandon-window {int(ab['window'])}"
+            f" --abandon-min-salient-fraction {float(ab['min_salient_fraction'])!r}")
 
 
 def evaluation_flags(ev: dict) -> str:
@@ -76,6 +89,7 @@ class Experiment:
         self.layout = Layout(cfg["output_dir"], explore_files, reuse_files)
         self.stage_hash = stage_hashes(repo)
         self.learner = learner_flags(cfg["learner"])
+        self.abandon = abandon_flags(cfg["reuse"]["abandon"])
         self.evaluation = evaluation_flags(cfg["evaluation"])
 
     # -- stage params -------------------------------------------------------------------------
@@ -100,6 +114,7 @@ class Experiment:
             "coverage_radius_mm": float(c["evaluation"]["coverage_radius_mm"]),
             "test_seed": c["evaluation"]["test_seed"],
             "learner": self.learner,
+            "abandon": self.abandon,
         }
 
     def style_params(self) -> dict:

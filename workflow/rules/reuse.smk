@@ -22,10 +22,11 @@ rule reuse_babbling:
         grid_cells=config["grid"]["cells"],
         saliency_cells=config["grid"]["saliency_cells"],
         learner=E.learner,
+        abandon=E.abandon,
         stage_hash=E.stage_hash["reuse"],
     shell:
         "python -m reuse reuse --task {params.task:q} --bins {input.bins} --seed {params.seed}"
         " --n {params.n} --k-boot {params.k_boot} --p-goal {params.p_goal}"
         " --p-random {params.p_random} --p-transfer {params.p_transfer}"
         " --grid-cells {params.grid_cells} --saliency-cells {params.saliency_cells}"
-        " {params.learner} --out {output.run} > {log} 2>&1"
+        " {params.learner} {params.abandon} --out {output.run} > {log} 2>&1"

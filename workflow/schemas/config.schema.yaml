@@ -238,6 +238,27 @@ properties:
         $ref: "#/$defs/probability"
         default: 0.5
         description: Probability that a motor-babbling step becomes reuse babbling.
+      abandon:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: Stop reuse babbling for the rest of a run once the first reused commands proved unproductive (an extension; off keeps the paper's REUSE).
+        properties:
+          enabled:
+            type: boolean
+            default: false
+            description: Apply the rule.
+          window:
+            type: integer
+            minimum: 1
+            default: 30
+            description: Reuse steps observed before deciding.
+          min_salient_fraction:
+            type: number
+            minimum: 0
+            maximum: 1
+            default: 0.1
+            description: Reuse stops when fewer than this fraction of the first window reuse steps were salient.
   grid:
     type: object
     additionalProperties: false
@@ -300,6 +321,16 @@ properties:
         exclusiveMinimum: 0
         default: 1000.0
         description: Weight of the saliency residual in the inverse objective; 1000 is the original code's 0/1000 saliency scale, 1 weighs losing contact like 1 mm. Effects, grids and the evaluation keep saliency 0/1.
+      kind:
+        enum: [lwlr-lbfgsb, nn-mutate]
+        default: lwlr-lbfgsb
+        description: The learner of goal babbling; lwlr-lbfgsb is the paper's, nn-mutate perturbs the command of the nearest observed effect.
+      mutation:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.05
+        description: nn-mutate only; half-width of the uniform perturbation of each motor dimension, as a fraction of its range.
   evaluation:
     type: object
     additionalProperties: false

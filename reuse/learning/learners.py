@@ -15,7 +15,6 @@ import numpy as np
 
 from ..errors import ConfigError
 from .inverse import LBFGSBInverse
-from .lwlr import LWLRForwardModel
 from .nn_mutate import NNMutateLearner
 
 
@@ -34,6 +33,8 @@ class LWLRLBFGSBLearner:
     """The paper's learner (section IV-A): LWLR forward model, L-BFGS-B inverse."""
 
     def __init__(self, motor_bounds, *, lwlr_k=None, capacity=1024, **inverse_options):
+        from .lwlr import LWLRForwardModel  # scipy loads when a run builds its learner, not for --help
+
         self.model = LWLRForwardModel(motor_bounds, k=lwlr_k, capacity=capacity)
         self.inverse = LBFGSBInverse(self.model, **inverse_options)
 

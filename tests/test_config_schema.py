@@ -239,6 +239,7 @@ def test_schema_defaults_are_the_cli_defaults():
     """Every key the workflow turns into a flag is a flag of the CLI, with the schema's default:
     the learner block for explore and reuse, the evaluation block for evaluate."""
     from reuse.cli import build_parser
+    from reuse.workflow.params import FLAG_OF
 
     parser = build_parser()
     props = SCHEMA["properties"]
@@ -246,7 +247,8 @@ def test_schema_defaults_are_the_cli_defaults():
         extra = ["--bins", "b.parquet"] if stage == "reuse" else []
         args = vars(parser.parse_args([stage, "--task", "cube", "--seed", "0", "--out", "o.parquet", *extra]))
         for key, sub in props["learner"]["properties"].items():
-            assert args[key] == sub["default"], f"{stage} --{key.replace('_', '-')}"
+            dest = FLAG_OF.get(key, key)
+            assert args[dest] == sub["default"], f"{stage} --{dest.replace('_', '-')}"
         assert args["k_boot"] == props["explore"]["properties"]["k_boot"]["default"]
     args = vars(parser.parse_args(["evaluate", "--task", "cube", "--run", "r.parquet", "--out", "o.parquet"]))
     for key, sub in props["evaluation"]["properties"].items():

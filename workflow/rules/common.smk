@@ -36,6 +36,8 @@ os.environ.update(
 # The config files are read here, strictly (a duplicate key or a NaN is one line naming the file
 # and line), in Snakemake's order: config/config.yaml, each --configfile, then --config.
 _FILES = [wfconfig.MAIN_CONFIG] if os.path.exists(wfconfig.MAIN_CONFIG) else []
+# listed as the `configfile:` directive would (for the report)
+workflow.configfiles.extend(_FILES)
 try:
     if not (_FILES or workflow.overwrite_configfiles):
         raise ReuseError(f"{wfconfig.MAIN_CONFIG}: config file not found")

@@ -113,3 +113,10 @@ def test_compare_outputs_finds_a_changed_value(tmp_path):
         pq.write_table(table, tmp_path / tree / "explore/rep0.parquet")
     assert compare_trees(tmp_path / "old", tmp_path / "same") == []  # metadata and pred_* ignored
     assert compare_trees(tmp_path / "old", tmp_path / "new") == ["explore/rep0.parquet: data differs in columns ['dx']"]
+
+
+def test_common_smk_only_wires_the_package():
+    """The Snakefile side stays thin: the logic lives in reuse.workflow, where it is tested."""
+    text = (REPO / "workflow/rules/common.smk").read_text()
+    assert len(text.splitlines()) <= 80
+    assert [line for line in text.splitlines() if line.startswith("def ")] == ["def _alternation(names):"]

@@ -87,9 +87,6 @@ class Layout:
         rel = output[len(self.root) + 1:] if output.startswith(self.root + "/") else output
         return self._path("logs", os.path.splitext(rel)[0] + ".log")
 
-    def report(self) -> str:
-        return self._path("report.html")
-
     def figures(self) -> list[str]:
         """Every figure, its sidecar and the claims table: the targets of `all`."""
         return [self.plot(name, ext) for name in FIGURE_NAMES for ext in FIGURE_EXTS] + [

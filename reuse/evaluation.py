@@ -127,10 +127,20 @@ def _arc_integral(c: np.ndarray, i: int, r: float) -> tuple[float, bool]:
     return share, a.size > 0
 
 
+def _within(c: np.ndarray, x: float, r: float) -> slice:
+    """Rows of c (sorted by x first) whose x lies within 2 r of x: every disc that can meet a
+    disc centred at x, in c's order."""
+    return slice(int(np.searchsorted(c[:, 0], x - 2.0 * r, "left")),
+                 int(np.searchsorted(c[:, 0], x + 2.0 * r, "right")))
+
+
 def union_area(centres, r: float) -> float:
     """Exact area of the union of discs of radius r (Green's theorem over uncovered arcs)."""
     c = np.unique(np.asarray(centres, dtype=float).reshape(-1, 2), axis=0)
-    shares = np.array([_arc_integral(c, i, r)[0] for i in range(len(c))])
+    shares = np.empty(len(c))
+    for i in range(len(c)):
+        band = _within(c, c[i, 0], r)  # the other rows are not near disc i: same arcs, fewer rows
+        shares[i] = _arc_integral(c[band], i - band.start, r)[0]
     return float(np.cumsum(shares)[-1]) if len(c) else 0.0
 
 
@@ -155,16 +165,24 @@ def coverage(effects, ticks, radius_mm: float = COVERAGE_RADIUS_MM) -> np.ndarra
                 new.append(xy)
         done = int(t)
         if new:
-            new = np.array(new)
-            centres = np.concatenate([centres, new])
+            first = len(centres)
+            centres = np.concatenate([centres, np.array(new)])
             shares = np.concatenate([shares, np.zeros(len(new))])
             uncovered = np.concatenate([uncovered, np.ones(len(new), dtype=bool)])
             order = np.lexsort((centres[:, 1], centres[:, 0]))  # np.unique's row order
             c = centres[order]
-            gap = np.hypot(c[:, None, 0] - new[None, :, 0], c[:, None, 1] - new[None, :, 1])
+            rank = np.empty(len(order), dtype=np.int64)
+            rank[order] = np.arange(len(order))
             # the new discs, and their neighbours that still have an uncovered arc
-            for k in np.flatnonzero((gap < 2.0 * r).any(axis=1) & uncovered[order]):
-                shares[order[k]], uncovered[order[k]] = _arc_integral(c, k, r)
+            redo = set()
+            for k in rank[first:]:
+                band = _within(c, c[k, 0], r)
+                near = np.hypot(c[band, 0] - c[k, 0], c[band, 1] - c[k, 1]) < 2.0 * r
+                redo.update((band.start + np.flatnonzero(near)).tolist())
+            for k in sorted(redo):
+                if uncovered[order[k]]:
+                    band = _within(c, c[k, 0], r)
+                    shares[order[k]], uncovered[order[k]] = _arc_integral(c[band], k - band.start, r)
             # the same sum, in the same order, as from scratch
             total = float(np.cumsum(shares[order])[-1])
         out.append(total if len(centres) else 0.0)

@@ -14,6 +14,9 @@ include: "workflow/rules/reuse.smk"
 include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/plots.smk"
 include: "workflow/rules/sweep.smk"
+include: "workflow/rules/experiments.smk"
+include: "workflow/rules/learners.smk"
+include: "workflow/rules/abandon.smk"
 
 
 report: "workflow/report/workflow.rst"
@@ -22,6 +25,8 @@ report: "workflow/report/workflow.rst"
 localrules:
     all,
     sweep,
+    learners,
+    abandon,
 
 
 rule all:

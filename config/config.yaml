@@ -89,3 +89,30 @@ sweep:
   p_transfer: [0.25, 0.5, 1.0]
   k_boot: [100, 300]
   grid: [10, 20, 40]
+
+# The learner comparison (paper section VII): `snakemake -j2 learners`, not part of `all`. The
+# runs under learner.kind are the main experiment's own files; the other kinds' runs go to
+# <output_dir>/learners/<kind>/.
+learners:
+  kinds: [lwlr-lbfgsb, nn-mutate]
+  repetitions: 10
+  alpha: 0.05             # one-sided test of "reuse lowers the early error" (plots.early_window)
+  pairs:
+    - {source: cube, target: ball}
+    - {source: ball, target: cube}
+    - {source: cube, target: cube2}
+    - {source: cube, target: cube}
+    - {source: ball, target: ball}
+
+# Abandoning unproductive reuse (reuse.abandon; paper sections VI-B.1 and VII): `snakemake -j2
+# abandon`, not part of `all`. Plain reuse, abandoning reuse and no reuse on each pair. The
+# dissimilar pair: cube2 lies 100 mm (four widths) right of the cube, and of the 603 salient
+# commands of one cube exploration (seed 0) one brings the marker within reach of cube2, while
+# 14 % of random motor commands reach it: reused commands can only waste interactions there.
+abandon:
+  repetitions: 10
+  alpha: 0.05
+  similar:
+    - {source: cube, target: ball}
+  dissimilar:
+    - {source: cube, target: cube2}

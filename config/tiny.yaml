@@ -18,3 +18,12 @@ sweep:
   p_transfer: [0.5, 1.0]
   k_boot: [10, 20]
   grid: [10]
+learners:
+  repetitions: 2
+  pairs:
+    - {source: cube, target: ball}
+abandon:
+  repetitions: 2
+reuse:
+  abandon:
+    window: 5  # a tiny run holds about ten reuse steps

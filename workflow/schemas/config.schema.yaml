@@ -450,4 +450,72 @@ properties:
         items: {type: integer, minimum: 1, maximum: 1000}
         default: [10, 20, 40]
         description: Values of grid.cells.
+  learners:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: >
+      The learner comparison (`snakemake learners`, not part of `all`): the pairs under each
+      learner kind, with and without reuse. Runs under learner.kind are the main experiment's own.
+    properties:
+      kinds:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {enum: [lwlr-lbfgsb, nn-mutate]}
+        default: [lwlr-lbfgsb, nn-mutate]
+        description: The learner kinds compared (values of learner.kind; the other learner keys are shared).
+      repetitions:
+        type: integer
+        minimum: 1
+        maximum: 1000
+        default: 10
+        description: Repetitions of every run of the comparison (seeds as for the main runs).
+      alpha:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.05
+        description: Significance of the one-sided test that reuse lowers the early error (plots.early_window).
+      pairs:
+        type: array
+        minItems: 1
+        items: {$ref: "#/$defs/simple_pair"}
+        default:
+          - {source: cube, target: ball}
+          - {source: ball, target: cube}
+          - {source: cube, target: cube2}
+          - {source: cube, target: cube}
+          - {source: ball, target: ball}
+        description: Pairs compared (simulated tasks of `tasks`).
+  abandon:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: >
+      Abandoning unproductive reuse (`snakemake abandon`, not part of `all`): plain reuse,
+      reuse with reuse.abandon on, and no reuse, on similar and dissimilar pairs.
+    properties:
+      repetitions:
+        type: integer
+        minimum: 1
+        maximum: 1000
+        default: 10
+        description: Repetitions of every run of the experiment (seeds as for the main runs).
+      alpha:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.05
+        description: Significance of the one-sided tests between conditions.
+      similar:
+        type: array
+        items: {$ref: "#/$defs/simple_pair"}
+        default: [{source: cube, target: ball}]
+        description: Pairs where reuse helps; abandoning should keep the benefit (simulated tasks of `tasks`).
+      dissimilar:
+        type: array
+        items: {$ref: "#/$defs/simple_pair"}
+        default: [{source: cube, target: cube2}]
+        description: Pairs where reused commands rarely touch the target; abandoning should limit the waste.
 required: [tasks, pairs]

@@ -11,6 +11,7 @@ import pytest
 
 from reuse import runfiles as rf
 from reuse.cli import main
+from reuse.errors import OutputError
 from reuse.journal import Journal, OutputLock
 from tests.test_runfiles import _meta, _steps
 
@@ -108,18 +109,19 @@ def test_disk_full_is_one_line(run_file, tmp_path, capsys, monkeypatch):
     _one_line(capsys, "b.parquet: cannot write the output (no space left on the device)")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.parquet"]  # no temp file, no lock left
 
-    class Full:
+    class Full:  # a journal file on a full disk
         closed = False
 
         def write(self, text):
             raise OSError(errno.ENOSPC, "No space left on device")
 
-        flush = close = fileno = lambda self: None
+        def close(self):
+            self.closed = True
 
     journal = Journal(tmp_path / "x.journal", Full())
-    with pytest.raises(Exception) as exc:
+    with pytest.raises(OutputError) as exc:
         journal.write({"step": 1})
-    assert type(exc.value).__name__ == "OutputError"
+    journal.close()
     assert "x.journal: cannot write the journal (no space left on the device)" in str(exc.value)
 
 

@@ -253,3 +253,11 @@ def test_schema_defaults_are_the_cli_defaults():
     args = vars(parser.parse_args(["evaluate", "--task", "cube", "--run", "r.parquet", "--out", "o.parquet"]))
     for key, sub in props["evaluation"]["properties"].items():
         assert args[key] == sub["default"], f"evaluate --{key.replace('_', '-')}"
+
+
+def test_the_tasks_file_is_read_strictly(tmp_path):
+    text = (REPO / "config/tasks.yaml").read_text()
+    bad = tmp_path / "tasks.yaml"
+    bad.write_text(text.replace("  mass_kg: 0.05\n", "  mass_kg: 0.05\n  mass_kg: 0.5\n", 1))
+    with pytest.raises(ConfigError, match=r"tasks\.yaml:\d+: key 'mass_kg' given twice"):
+        wfconfig._named_tasks.__wrapped__(bad)

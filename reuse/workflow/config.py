@@ -325,8 +325,9 @@ WORKFLOW_TASK_KEYS = ("backend", "runs_dir")
 
 
 @functools.lru_cache(maxsize=1)
-def _named_tasks() -> dict:
-    return {name: task.to_dict() for name, task in load_tasks(DEFAULT_TASKS_FILE).items()}
+def _named_tasks(path=DEFAULT_TASKS_FILE) -> dict:
+    load_file(path)  # strictly first: a key given twice there is one line with its line number
+    return {name: task.to_dict() for name, task in load_tasks(path).items()}
 
 
 def task_spec(name: str, spec: dict) -> dict:

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+import yaml
 
 from reuse.runfiles import read_evaluation, read_run, sha256_file
 from tests.workflow_support import dry_run_jobs, make_workdir, snakemake
@@ -104,3 +105,26 @@ def test_the_main_experiment_is_not_disturbed(done):
     assert not jobs & shared
     assert not any("/learners/" in j or "/abandon/" in j for j in jobs)
     assert dry_run_jobs(done, "learners", "abandon") == set()
+
+
+def _extra(wd, name, override):
+    path = wd / "config" / f"extra_{name}.yaml"
+    path.write_text(yaml.safe_dump(override))
+    return [path.relative_to(wd)]
+
+
+def test_alpha_reruns_only_its_table(done):
+    jobs = dry_run_jobs(done, "learners", "abandon", extra_configs=_extra(done, "alpha", {"abandon": {"alpha": 0.1}}))
+    assert jobs == {"abandon_results:data/plots/abandon.png"}
+
+
+def test_abandon_window_reruns_the_abandoning_runs_only(done):
+    jobs = dry_run_jobs(done, "learners", "abandon",
+                        extra_configs=_extra(done, "window", {"reuse": {"abandon": {"window": 4}}}))
+    runs = {f"experiment_reuse_babbling:data/abandon/lwlr-lbfgsb/reuse-abandoning/{p}/rep{r}.parquet"
+            for p in ("cube-ball", "cube-cube2") for r in range(2)}
+    evals = {j.replace("experiment_reuse_babbling:data/abandon/lwlr-lbfgsb/",
+                       "experiment_evaluate:data/abandon/lwlr-lbfgsb/evaluate/") for j in runs}
+    assert jobs == runs | evals | {"abandon_results:data/plots/abandon.png"}
+    assert dry_run_jobs(done, "all", extra_configs=_extra(done, "window2", {"reuse": {"abandon": {"window": 4}}})) \
+        == dry_run_jobs(done, "all")

@@ -187,3 +187,19 @@ def test_progress_bar_only_on_a_terminal(tmp_path):
     assert b"6/6" in b"".join(chunks)  # tqdm drew the bar on the terminal
     piped = _cli(*args[3:], "--out", str(tmp_path / "pipe.parquet"))
     assert piped.returncode == 0 and "6/6" not in piped.stderr and "it/s" not in piped.stderr
+
+
+def test_flag_defaults_are_the_parameter_defaults():
+    """One source: with no flag given, the CLI builds exactly ExplorationParams()."""
+    from reuse.cli import build_parser
+    from reuse.cli.learning import _params
+    from reuse.exploration.explore import ExplorationParams
+
+    parser = build_parser()
+    args = parser.parse_args(["reuse", "--task", "ball", "--bins", "b.parquet", "--seed", "0", "--out", "r.parquet"])
+    assert _params(args, reuse=True) == ExplorationParams()
+    args = parser.parse_args(["explore", "--task", "ball", "--seed", "0", "--out", "r.parquet"])
+    assert _params(args, reuse=False) == ExplorationParams()
+    args = parser.parse_args(["explore", "--task", "ball", "--seed", "0", "--out", "r.parquet", "--k-boot", "7",
+                              "--learner", "nn-mutate"])
+    assert _params(args, reuse=False) == ExplorationParams(k_boot=7, learner="nn-mutate")

@@ -5,7 +5,7 @@ import pytest
 
 from reuse import dmp
 from reuse.errors import ReuseError
-from reuse.learning.inverse import LBFGSBInverse, NearestNeighbourInverse, nearest_effect_index
+from reuse.learning.inverse import LBFGSBInverse, nearest_effect_index
 from reuse.learning.lwlr import LWLRForwardModel
 
 
@@ -52,15 +52,18 @@ def test_the_original_stopping_rules_are_used(rng):
         LBFGSBInverse(LWLRForwardModel(dmp.motor_bounds())).infer(np.zeros(3))
 
 
-def test_nearest_neighbour_inverse(rng):
-    X = rng.normal(size=(50, 26))
-    Y = rng.normal(size=(50, 3)) * 40
-    nn = NearestNeighbourInverse().fit(X, Y)
-    goals = Y[[3, 17]] + 0.01
-    np.testing.assert_array_equal(nn.predict(goals), X[[3, 17]])
+def test_nearest_effect_index_and_the_evaluations_search_agree(rng):
+    """One nearest-neighbour search: the evaluation's incremental one picks the same rows."""
+    from reuse.evaluation import evaluate
+
+    Y = np.round(rng.normal(size=(120, 3)) * 40)  # rounded: ties occur, first row wins
+    Y[60:70] = Y[:10]
+    goals = np.round(rng.normal(size=(30, 3)) * 40)
+    result = evaluate(Y, goals)
+    for t, rows in zip(result["t"], result["rows"]):
+        assert rows.tolist() == [nearest_effect_index(Y[:t], g) for g in goals]
     assert nearest_effect_index(Y, Y[42]) == 42
-    # first row on ties
-    assert nearest_effect_index(np.zeros((5, 3)), np.ones(3)) == 0
+    assert nearest_effect_index(np.zeros((5, 3)), np.ones(3)) == 0  # first row on ties
 
 
 def _unweighted_inverse(model, goal, maxls=5):

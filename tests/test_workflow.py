@@ -138,6 +138,9 @@ def test_code_change_reruns_that_stage_and_what_follows(tiny, tmp_path):
     shutil.copy(REPO / "Snakefile", copy / "Snakefile")
     shutil.copytree(REPO / "config", copy / "config")  # the named tasks
     assert dry_run_jobs(tiny, snakefile=copy / "Snakefile") == set()  # same code, same versions
+    with open(copy / "reuse/cli/learning.py", "a") as fh:
+        fh.write("\n# an edit to the command line's help\n")
+    assert dry_run_jobs(tiny, snakefile=copy / "Snakefile") == set()  # parsing arguments is no result
     with open(copy / "reuse/evaluation.py", "a") as fh:
         fh.write("\n# an edit to the evaluation code\n")
     jobs = dry_run_jobs(tiny, snakefile=copy / "Snakefile")

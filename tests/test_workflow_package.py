@@ -68,8 +68,9 @@ def test_experiment_params(exp):
 
 def test_stage_hash_follows_imports_not_the_cli_stage_modules(tmp_path):
     files = stage_files(REPO, "evaluate")
-    assert "reuse/evaluation.py" in files and "reuse/cli/learning.py" in files
-    assert "reuse/exploration/explore.py" not in files  # the CLI's lazy imports are not followed
+    assert "reuse/evaluation.py" in files and "reuse/exploration/stages.py" in files
+    assert "reuse/exploration/explore.py" not in files  # the stage module's lazy imports are not followed
+    assert "reuse/cli/learning.py" not in files  # argument parsing is no part of a result
     assert set(STAGE_MODULES) == {"explore", "transfer", "reuse", "evaluate", "episode", "plots"}
     copy = tmp_path / "repo"
     shutil.copytree(REPO / "reuse", copy / "reuse", ignore=shutil.ignore_patterns("__pycache__"))
@@ -80,6 +81,9 @@ def test_stage_hash_follows_imports_not_the_cli_stage_modules(tmp_path):
         fh.write("\n# an edit\n")
     changed = {s for s in STAGE_MODULES if stage_hash(copy, s) != before[s]}
     assert changed == {"evaluate"}
+    with open(copy / "reuse/cli/learning.py", "a") as fh:
+        fh.write("\n# an edit to the help text\n")
+    assert {s for s in STAGE_MODULES if stage_hash(copy, s) != before[s]} == {"evaluate"}
 
 
 def test_sweep_points_and_labels(exp):

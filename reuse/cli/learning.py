@@ -8,20 +8,20 @@ interaction beside the output and continue from it with --resume.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import ConfigError, RunFileError
-from ..learning.inverse import MAXLS, SALIENCY_WEIGHT
+from ..evaluation import COVERAGE_RADIUS_MM, N_TEST_GOALS
+from ..exploration.explore import REUSE_ONLY, ExplorationParams
+from ..learning.inverse import GRADIENTS, OBJECTIVES
 from ..learning.learners import LEARNERS
-from ..learning.nn_mutate import MUTATION
 from .guards import guarded
 
-DEFAULTS = dict(n=1000, k_boot=300, p_goal=0.9, p_random=0.8, p_transfer=0.5, grid_cells=20,
-                saliency_cells=2)
+# every flag's default is the ExplorationParams field's (the one place it is written)
+D = {f.name: f.default for f in fields(ExplorationParams)}
 
 
 def _checked(convert, ok, expected: str):
@@ -51,61 +51,65 @@ def _task_args(p):
 
 
 def _grid_args(p, what):
-    p.add_argument("--grid-cells", type=_positive_int, default=DEFAULTS["grid_cells"],
-                   help=f"cells per displacement axis (dx, dy) of the {what} grid over S (default 20)")
-    p.add_argument("--saliency-cells", type=_positive_int, default=DEFAULTS["saliency_cells"],
-                   help="cells along the saliency axis; effects in the top cell are salient (default 2)")
+    p.add_argument("--grid-cells", type=_positive_int, default=D["grid_cells"],
+                   help=f"cells per displacement axis (dx, dy) of the {what} grid over S "
+                        f"(default {D['grid_cells']})")
+    p.add_argument("--saliency-cells", type=_positive_int, default=D["saliency_cells"],
+                   help="cells along the saliency axis; effects in the top cell are salient "
+                        f"(default {D['saliency_cells']})")
 
 
 def _exploration_args(p, reuse: bool):
     _task_args(p)
     p.add_argument("--seed", type=int, required=True, help="seed of the run's numpy random Generator")
-    p.add_argument("--n", type=_positive_int, default=DEFAULTS["n"], help="interactions (default 1000)")
-    p.add_argument("--k-boot", type=_non_negative_int, default=DEFAULTS["k_boot"],
-                   help="K_boot: first steps that are always motor (or reuse) babbling (default 300)")
-    p.add_argument("--p-goal", type=_probability, default=DEFAULTS["p_goal"],
-                   help="p_goal: probability of goal babbling after K_boot (default 0.9)")
-    p.add_argument("--p-random", type=_probability, default=DEFAULTS["p_random"],
+    p.add_argument("--n", type=_positive_int, default=D["n"], help=f"interactions (default {D['n']})")
+    p.add_argument("--k-boot", type=_non_negative_int, default=D["k_boot"],
+                   help=f"K_boot: first steps that are always motor (or reuse) babbling (default {D['k_boot']})")
+    p.add_argument("--p-goal", type=_probability, default=D["p_goal"],
+                   help=f"p_goal: probability of goal babbling after K_boot (default {D['p_goal']})")
+    p.add_argument("--p-random", type=_probability, default=D["p_random"],
                    help="p_random: probability that a goal is uniform in S rather than in a "
-                        "salient grid cell (default 0.8)")
+                        f"salient grid cell (default {D['p_random']})")
     if reuse:
-        p.add_argument("--p-transfer", type=_probability, default=DEFAULTS["p_transfer"],
+        p.add_argument("--p-transfer", type=_probability, default=D["p_transfer"],
                        help="p_transfer: probability that a motor-babbling step reuses a binned "
-                            "source command (default 0.5)")
+                            f"source command (default {D['p_transfer']})")
     _grid_args(p, "goal-babbling")
-    p.add_argument("--lwlr-k", type=_positive_int, default=None,
+    p.add_argument("--lwlr-k", type=_positive_int, default=D["lwlr_k"],
                    help="LWLR neighbours (default 2 d_M + 1 = 53)")
-    p.add_argument("--inverse-maxiter", type=_positive_int, default=500,
-                   help="L-BFGS-B maxiter of the inverse model (default 500, the original setup)")
-    p.add_argument("--inverse-ftol", type=_positive_float, default=1e-5,
-                   help="L-BFGS-B ftol (default 1e-5, the original setup)")
-    p.add_argument("--inverse-gtol", type=_positive_float, default=1e-3,
-                   help="L-BFGS-B gtol (default 1e-3, the original setup)")
-    p.add_argument("--inverse-gradient", choices=("analytic", "finite-difference"), default="analytic",
+    p.add_argument("--inverse-maxiter", type=_positive_int, default=D["inverse_maxiter"],
+                   help=f"L-BFGS-B maxiter of the inverse model (default {D['inverse_maxiter']}, "
+                        "the original setup)")
+    p.add_argument("--inverse-ftol", type=_positive_float, default=D["inverse_ftol"],
+                   help=f"L-BFGS-B ftol (default {D['inverse_ftol']:g}, the original setup)")
+    p.add_argument("--inverse-gtol", type=_positive_float, default=D["inverse_gtol"],
+                   help=f"L-BFGS-B gtol (default {D['inverse_gtol']:g}, the original setup)")
+    p.add_argument("--inverse-gradient", choices=GRADIENTS, default=D["inverse_gradient"],
                    help="gradient of the LWLR prediction: exact Jacobian, or finite differences as in "
                         "the original setup (default analytic; same reach, see benchmarks)")
-    p.add_argument("--inverse-maxls", type=_positive_int, default=MAXLS,
-                   help=f"L-BFGS-B line-search evaluations per iteration (default {MAXLS}); the LWLR surface "
+    p.add_argument("--inverse-maxls", type=_positive_int, default=D["inverse_maxls"],
+                   help=f"L-BFGS-B line-search evaluations per iteration (default {D['inverse_maxls']}); the LWLR surface "
                         "jumps where its neighbour set changes and a line search across a jump spends all of them")
-    p.add_argument("--inverse-objective", choices=("squared", "norm"), default="squared",
+    p.add_argument("--inverse-objective", choices=OBJECTIVES, default=D["inverse_objective"],
                    help="minimise the squared error (default; smooth at the goal) or its norm")
-    p.add_argument("--saliency-weight", type=_positive_float, default=SALIENCY_WEIGHT,
-                   help=f"weight of the saliency residual in the inverse objective (default {SALIENCY_WEIGHT:g}, "
+    p.add_argument("--saliency-weight", type=_positive_float, default=D["saliency_weight"],
+                   help=f"weight of the saliency residual in the inverse objective (default {D['saliency_weight']:g}, "
                         "the original code's 0/1000 saliency scale; 1 weighs contact like 1 mm)")
-    p.add_argument("--learner", choices=tuple(LEARNERS), default="lwlr-lbfgsb",
+    p.add_argument("--learner", choices=tuple(LEARNERS), default=D["learner"],
                    help="the learner: lwlr-lbfgsb (the paper's LWLR + L-BFGS-B, default) or nn-mutate "
                         "(nearest effect's command, perturbed uniformly)")
-    p.add_argument("--mutation", type=_fraction, default=MUTATION,
+    p.add_argument("--mutation", type=_fraction, default=D["mutation"],
                    help=f"nn-mutate: half-width of the uniform perturbation, as a fraction of each motor "
-                        f"range (default {MUTATION:g})")
+                        f"range (default {D['mutation']:g})")
     if reuse:
         p.add_argument("--abandon", action="store_true",
                        help="stop reuse babbling for the rest of the run when fewer than a fraction of the "
                             "first reused commands were salient (off by default: the paper's algorithm)")
-        p.add_argument("--abandon-window", type=_positive_int, default=30,
-                       help="reuse steps observed before deciding (default 30)")
-        p.add_argument("--abandon-min-salient-fraction", type=_fraction, default=0.1,
-                       help="reuse is kept when at least this fraction of those steps was salient (default 0.1)")
+        p.add_argument("--abandon-window", type=_positive_int, default=D["abandon_window"],
+                       help=f"reuse steps observed before deciding (default {D['abandon_window']})")
+        p.add_argument("--abandon-min-salient-fraction", type=_fraction, default=D["abandon_min_salient_fraction"],
+                       help="reuse is kept when at least this fraction of those steps was salient "
+                            f"(default {D['abandon_min_salient_fraction']})")
     p.add_argument("--out", required=True, metavar="RUN.parquet", help="run file to write")
     p.add_argument("--resume", action="store_true",
                    help="continue from the journal RUN.parquet.journal of a killed run")
@@ -145,11 +149,11 @@ def register(sub):
     _task_args(v)
     v.add_argument("--run", required=True, metavar="RUN.parquet", help="run file to evaluate")
     v.add_argument("--out", required=True, metavar="EVAL.parquet", help="evaluation file to write")
-    v.add_argument("--n-goals", type=_positive_int, default=150, help="test goals (default 150)")
+    v.add_argument("--n-goals", type=_positive_int, default=N_TEST_GOALS, help=f"test goals (default {N_TEST_GOALS})")
     v.add_argument("--test-seed", type=int, default=None,
                    help="seed of the test goals (default: derived from the task name, same for every run)")
-    v.add_argument("--coverage-radius-mm", type=_positive_float, default=12.5,
-                   help="disc radius of the coverage measure (default 12.5 mm)")
+    v.add_argument("--coverage-radius-mm", type=_positive_float, default=COVERAGE_RADIUS_MM,
+                   help=f"disc radius of the coverage measure (default {COVERAGE_RADIUS_MM:g} mm)")
     v.add_argument("--reexecute", action="store_true",
                    help="execute each nearest neighbour's command again instead of using its recorded "
                         "effect (identical in simulation)")
@@ -183,139 +187,55 @@ def _task_inputs(args) -> list:
 
 
 def _environment(args, task):
-    if args.backend == "hardware":
-        from ..hardware.hybrid import make_hybrid_environment
+    from ..exploration.stages import make_environment
 
-        # the hybrid backend's own per-interaction journal (arm logs, captures) beside the output,
-        # one folder per run so that runs sharing an output folder never mix
-        out = Path(args.out).resolve()
-        # a fresh run archives an old journal instead of answering from it; --resume reuses it
-        return make_hybrid_environment(task, args.hardware_config, port=args.port,
-                                       journal_dir=str(out.with_name(out.name + ".hardware")),
-                                       resume=bool(getattr(args, "resume", False)))
-    if args.port is not None:
-        raise ConfigError("--port is only used with --backend hardware")
-    from ..environment import SimEnvironment
-
-    return SimEnvironment(task)
+    return make_environment(task, args.backend, out=args.out, hardware_config=args.hardware_config,
+                            port=args.port, resume=bool(getattr(args, "resume", False)))
 
 
-def _params(args, reuse: bool):
-    from ..exploration.explore import ExplorationParams
-
-    return ExplorationParams(
-        n=args.n, k_boot=args.k_boot, p_goal=args.p_goal, p_random=args.p_random,
-        p_transfer=args.p_transfer if reuse else ExplorationParams.p_transfer,
-        grid_cells=args.grid_cells, saliency_cells=args.saliency_cells, lwlr_k=args.lwlr_k,
-        inverse_maxiter=args.inverse_maxiter, inverse_ftol=args.inverse_ftol,
-        inverse_gtol=args.inverse_gtol, inverse_gradient=args.inverse_gradient,
-        inverse_objective=args.inverse_objective, inverse_maxls=args.inverse_maxls,
-        saliency_weight=args.saliency_weight, learner=args.learner, mutation=args.mutation,
-        **({"abandon": args.abandon, "abandon_window": args.abandon_window,
-            "abandon_min_salient_fraction": args.abandon_min_salient_fraction} if reuse else {}))
+def _params(args, reuse: bool) -> ExplorationParams:
+    """The run's parameters: every ExplorationParams field has a flag of the same name
+    (the REUSE-only ones on `reuse` only)."""
+    return ExplorationParams(**{name: getattr(args, name) for name in D if reuse or name not in REUSE_ONLY})
 
 
 @guarded()
 def run_explore(args) -> int:
-    from ..exploration.runner import run_to_file
+    from ..exploration.stages import explore_to_file
 
     _setup_logging()
     task = _task(args)
     params = _params(args, reuse=False)
-    env = _environment(args, task)
-    run_to_file("explore", env, params, args.seed, args.out, inputs=_task_inputs(args), resume=args.resume)
+    explore_to_file(_environment(args, task), params, args.seed, args.out, inputs=_task_inputs(args),
+                    resume=args.resume)
     return 0
-
-
-def load_reuse_bins(path, motor_bounds):
-    """ReuseBins from a bins file, checked against the target motor space."""
-    from ..exploration.reuse import ReuseBins
-    from ..runfiles import motor_columns, read_bins
-
-    b = read_bins(path, motor_dim=motor_bounds.shape[0])
-    X = b.columns["commands"]
-    out = (X < motor_bounds[:, 0]) | (X > motor_bounds[:, 1])
-    if out.any():
-        row, col = map(int, np.argwhere(out)[0])
-        raise RunFileError(f"{path}: column '{motor_columns(X.shape[1])[col]}' row {row} is {X[row, col]!r}, "
-                           f"expected a value in the target motor space [{motor_bounds[col, 0]:g}, "
-                           f"{motor_bounds[col, 1]:g}]")
-    return ReuseBins(b.columns["bin_id"], b.columns["source_row"], X)
 
 
 @guarded("--bins")
 def run_reuse(args) -> int:
-    from ..exploration.runner import run_to_file
+    from ..exploration.stages import reuse_to_file
 
     _setup_logging()
     task = _task(args)
     params = _params(args, reuse=True)
-    env = _environment(args, task)
-    bins = load_reuse_bins(args.bins, np.asarray(env.motor_bounds, float))
-    run_to_file("reuse", env, params, args.seed, args.out, bins=bins,
-                inputs=[Path(args.bins)] + _task_inputs(args), resume=args.resume)
+    reuse_to_file(_environment(args, task), params, args.seed, args.bins, args.out, inputs=_task_inputs(args),
+                  resume=args.resume)
     return 0
 
 
 @guarded("--source")
 def run_transfer(args) -> int:
-    from ..exploration.transfer import transfer_bins
-    from ..runfiles import make_metadata, read_run, write_bins
+    from ..exploration.stages import transfer_to_file
 
-    run = read_run(args.source)
-    if run.n == 0:
-        raise RunFileError(f"{args.source}: has no rows, expected at least one interaction to bin")
-    task = run.meta["task"]
-    bounds = _sensory_bounds(args.source, task)
-    cells = (args.grid_cells, args.grid_cells, args.saliency_cells)
-    bins = transfer_bins(run.columns["commands"], run.columns["effects"], bounds, cells)
-    meta = make_metadata("bins", "bins", task=task,
-                         params={"grid_cells": args.grid_cells, "saliency_cells": args.saliency_cells,
-                                 "sensory_bounds": bounds.tolist()},
-                         seed=run.meta.get("seed"), backend=run.meta["backend"], inputs=[args.source],
-                         n_bins=bins.n_bins, source_rows=run.n)
-    write_bins(bins.bin_id, bins.cells, bins.source_row, bins.commands, args.out, meta)
+    transfer_to_file(args.source, args.out, args.grid_cells, args.saliency_cells)
     return 0
-
-
-def _sensory_bounds(path, task: dict) -> np.ndarray:
-    from ..task import Task
-
-    try:
-        return np.asarray(Task.from_dict(task, source=f"{path}: metadata 'task'").sensory_bounds, float)
-    except ConfigError as exc:
-        raise RunFileError(str(exc)) from None
 
 
 @guarded("--run")
 def run_evaluate(args) -> int:
-    from .. import evaluation as ev
-    from ..runfiles import make_metadata, read_run, write_evaluation
+    from ..exploration.stages import evaluate_to_file
 
-    task = _task(args)
-    run = read_run(args.run)
-    if run.meta["task"] != json.loads(json.dumps(task.to_dict())):
-        raise RunFileError(f"{args.run}: metadata field 'task' is task {run.meta['task'].get('name')!r} "
-                           f"({'other values' if run.meta['task'].get('name') == task.name else 'another task'}),"
-                           f" expected the --task {task.name!r} exactly")
-    if run.n == 0:
-        raise RunFileError(f"{args.run}: has no rows, expected at least one interaction")
-    seed = ev.test_goal_seed(task.name) if args.test_seed is None else args.test_seed
-    goals = ev.test_goals(task.sensory_bounds, args.n_goals, seed)
-    result = ev.evaluate(run.columns["effects"], goals, radius_mm=args.coverage_radius_mm)
-    errors = result["errors"]
-    if args.reexecute:
-        if run.meta["backend"] != "sim":
-            raise RunFileError(f"{args.run}: metadata field 'backend' is {run.meta['backend']!r}, expected "
-                               f"'sim' for --reexecute (only the simulation can run a command again)")
-        from ..environment import SimEnvironment
-
-        errors = ev.reexecute_errors(SimEnvironment(task), run.columns["commands"], goals, result["rows"])
-    meta = make_metadata("evaluation", "evaluation", task=task.to_dict(),
-                         params={"n_goals": args.n_goals, "test_seed": seed,
-                                 "coverage_radius_mm": args.coverage_radius_mm, "reexecute": args.reexecute},
-                         seed=run.meta.get("seed"), backend=run.meta["backend"],
-                         inputs=[args.run] + _task_inputs(args), test_goals=goals.tolist(),
-                         run_kind=run.meta["kind"])
-    write_evaluation(result["t"], errors.mean(1), np.median(errors, 1), result["coverage_mm2"], args.out, meta)
+    evaluate_to_file(_task(args), args.run, args.out, n_goals=args.n_goals, test_seed=args.test_seed,
+                     coverage_radius_mm=args.coverage_radius_mm, reexecute=args.reexecute,
+                     inputs=_task_inputs(args))
     return 0

@@ -1,12 +1,12 @@
 """Abandoning reuse once reused commands prove unproductive (an extension, off by default).
 
-The paper's discussion (section VII) suggests mitigating the cost of reuse on a dissimilar task
-by "recognizing that reuse does not create interesting observation quickly". The rule: after
+The paper (section VI-B) suggests mitigating the cost of reuse on a dissimilar task by
+"recognizing that reuse does not create interesting observation quickly". The rule: after
 the first ``window`` reuse steps (30), if fewer than a fraction ``min_salient_fraction`` (0.1)
 of them were salient, p_transfer becomes 0 for the rest of the run.
 
 Why these values. Random motor babbling touches a 25 mm object in about 3 % of interactions
-(paper VI-B.2); bins are drawn uniformly and all non-contact effects share one cell, so reused
+(paper VI-B); bins are drawn uniformly and all non-contact effects share one cell, so reused
 commands on a similar task mostly come from contact bins and touch far more often. A threshold
 of 10 % sits between the two: with 30 reuse steps, a task where reused commands touch no more
 often than random babbling (3 %) is abandoned with probability P(X <= 2 | 30, 0.03) = 0.94,

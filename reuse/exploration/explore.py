@@ -25,9 +25,10 @@ from ..errors import ConfigError
 from ..learning.inverse import GRADIENTS, MAXLS, OBJECTIVES, SALIENCY_WEIGHT
 from ..learning.learners import LEARNERS, make_learner
 from ..learning.nn_mutate import MUTATION
-from ..runfiles import Step
+from ..salience import salient
 from .abandon import AbandonRule
 from .grid import SensoryGrid
+from .step import Step
 
 # parameters that only REUSE uses (left out of an EXPLORE run's parameters)
 REUSE_ONLY = ("p_transfer", "abandon", "abandon_window", "abandon_min_salient_fraction")
@@ -126,10 +127,8 @@ class Explorer:
         self.learner = make_learner(params, self.motor_bounds, rng)
         self.abandon = AbandonRule(params.abandon_window, params.abandon_min_salient_fraction) \
             if params.abandon and bins is not None else None
-        # goal cells: the (dx, dy) grid; an effect is salient when it falls in the upper
-        # saliency cell of the 3-D grid (saliency >= 0.5 for 2 cells)
+        # goal cells: the cells of the (dx, dy) grid that hold a salient effect
         self.goal_grid = SensoryGrid(self.sensory_bounds[:2], [params.grid_cells] * 2)
-        self._sal_grid = SensoryGrid(self.sensory_bounds[2:], [params.saliency_cells])
         self.salient_cells: list[int] = []  # sorted flat ids, so draws do not depend on history
         self.steps: list[Step] = []
 
@@ -143,8 +142,7 @@ class Explorer:
             raise ValueError(f"step t={step.t} arrives at position {self.t}")
         self.steps.append(step)
         self.learner.observe(step.command, step.effect)
-        if self._sal_grid.index(step.effect[2:])[0] == self.params.saliency_cells - 1 \
-                and self.params.saliency_cells > 1:
+        if salient(step.effect[2]):
             cell = int(self.goal_grid.flat(self.goal_grid.index(step.effect[:2])))
             i = bisect.bisect_left(self.salient_cells, cell)
             if i == len(self.salient_cells) or self.salient_cells[i] != cell:
@@ -169,9 +167,7 @@ class Explorer:
         if self.t < p.k_boot or self.t == 0 or rng.random() >= p.p_goal:
             p_transfer = 0.0 if self.reuse_abandoned_at is not None else p.p_transfer
             if self.bins is not None and rng.random() < p_transfer:
-                from .reuse import reuse_babbling
-
-                drawn = reuse_babbling(rng, self.bins)
+                drawn = self.bins.draw(rng)  # reuse babbling
                 if drawn is not None:
                     command, source_row = drawn
                     return "reuse", command, None, source_row, None

@@ -52,7 +52,8 @@ class ReuseBins:
             self._bins = [b for b in self._bins if b is not rows]
 
     def draw(self, rng: np.random.Generator):
-        """(command, source_row) drawn without replacement, or None when every bin is empty.
+        """REUSEBABBLING(B, bins): (command, source_row) drawn without replacement, or None when
+        every bin is empty.
 
         The caller records the draw through ``remove`` (Explorer.observe does).
         """
@@ -61,11 +62,6 @@ class ReuseBins:
         rows = self._bins[rng.integers(len(self._bins))]
         source_row = rows[rng.integers(len(rows))]
         return self.commands[source_row].copy(), source_row
-
-
-def reuse_babbling(rng: np.random.Generator, bins: ReuseBins):
-    """REUSEBABBLING(B, bins): a transferred command and its source row, or None if exhausted."""
-    return bins.draw(rng)
 
 
 def reuse(env, bins: ReuseBins, params: ExplorationParams = ExplorationParams(), seed: int = 0,

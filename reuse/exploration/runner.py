@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from ..journal import Journal, check_header, journal_path, read_journal
-from ..runfiles import Step, make_metadata, sha256_file, write_run
+from ..runfiles import make_metadata, sha256_file, write_run
 from .explore import ExplorationParams, Explorer
+from .step import Step
 
 log = logging.getLogger(__name__)
 

@@ -17,8 +17,9 @@
   changes do; goal babbling therefore explores around known commands.)
   The saliency residual is multiplied by ``saliency_weight`` (default 1000, see
   SALIENCY_WEIGHT) in the value and the gradient; effects stay on the 0/1 saliency scale.
-* ``NearestNeighbourInverse``: the test inverse model of the evaluation (paper V-C): the
-  command of the observation whose effect is nearest to the goal.
+* ``nearest_effect_index``: the observation whose effect is nearest to a goal; the L-BFGS-B
+  start and the nn-mutate learner use it, and the evaluation's test inverse model (paper V-C,
+  reuse/evaluation.py, incremental over the ticks) is tested to pick the same rows.
 """
 
 from __future__ import annotations
@@ -119,25 +120,3 @@ class LBFGSBInverse:
     def infer(self, goal) -> np.ndarray:
         """Raw motor command (d,) expected to produce ``goal``."""
         return self.model.denormalise(self.infer_normalised(goal))
-
-
-class NearestNeighbourInverse:
-    """Test inverse model: nearest observed effect, over the first t observations."""
-
-    def fit(self, X, Y) -> "NearestNeighbourInverse":
-        self.X = np.asarray(X, dtype=float)
-        self.Y = np.asarray(Y, dtype=float)
-        if self.X.shape[0] != self.Y.shape[0] or self.X.shape[0] == 0:
-            raise ReuseError(f"nearest-neighbour inverse needs matching non-empty X {self.X.shape}"
-                             f" and Y {self.Y.shape}")
-        return self
-
-    def neighbour_index(self, goals) -> np.ndarray:
-        """Index of the nearest effect for each goal (m, p) -> (m,)."""
-        g = np.atleast_2d(np.asarray(goals, dtype=float))
-        d2 = ((g[:, None, :] - self.Y[None, :, :]) ** 2).sum(-1)
-        return np.argmin(d2, axis=1)
-
-    def predict(self, goals) -> np.ndarray:
-        """Commands (m, d) for goals (m, p)."""
-        return self.X[self.neighbour_index(goals)]

@@ -1,4 +1,5 @@
-"""Nearest-neighbour mutation: the authors' follow-up learner (docs/method.md section 5.3).
+"""Nearest-neighbour mutation: the authors' follow-up learner (the paper's section VII names its
+single learner, LWLR with L-BFGS-B, as a limit of the study).
 
 Inverse: take the motor command whose observed effect is nearest the goal (raw units, saliency
 included, the same search as the L-BFGS-B start), then perturb every dimension uniformly within

@@ -10,15 +10,17 @@ from pathlib import Path
 
 from ..errors import ReuseError
 
-# `closure`: modules hashed with everything they import; `files`: hashed alone (the CLI modules
-# import every stage lazily, so following their imports would tie all stages together).
-_CLI = ["reuse.cli.learning", "reuse.cli", "reuse.__main__"]
+# `closure`: modules hashed with everything they import; `files`: hashed alone (the stage
+# functions import every stage lazily, so following their imports would tie all stages together).
+# The learning CLI only parses arguments into those functions: its text (help, say) is no part
+# of a result.
+_STAGES = ["reuse.exploration.stages"]
 STAGE_MODULES = {
-    "explore": {"closure": ["reuse.exploration.runner", "reuse.environment"], "files": _CLI},
-    "transfer": {"closure": ["reuse.exploration.transfer", "reuse.runfiles"], "files": _CLI},
+    "explore": {"closure": ["reuse.exploration.runner", "reuse.environment"], "files": _STAGES},
+    "transfer": {"closure": ["reuse.exploration.transfer", "reuse.runfiles"], "files": _STAGES},
     "reuse": {"closure": ["reuse.exploration.runner", "reuse.exploration.reuse", "reuse.environment"],
-              "files": _CLI},
-    "evaluate": {"closure": ["reuse.evaluation", "reuse.runfiles"], "files": _CLI},
+              "files": _STAGES},
+    "evaluate": {"closure": ["reuse.evaluation", "reuse.runfiles"], "files": _STAGES},
     "episode": {"closure": ["reuse.environment", "reuse.trajectory", "reuse.dmp"],
                 "files": ["reuse.cli.episode", "reuse.cli", "reuse.__main__"]},
     # the plot adapters too: Snakemake's code trigger sees a script's path, not its text

@@ -52,9 +52,9 @@ def child(kind: str, n: int, source: str | None, out: str) -> dict:
     import numpy as np
 
     from reuse import evaluation as ev
-    from reuse.cli.learning import load_reuse_bins
     from reuse.environment import SimEnvironment
     from reuse.exploration.explore import ExplorationParams, Explorer
+    from reuse.exploration.stages import load_reuse_bins
     from reuse.exploration.transfer import transfer_bins
     from reuse.runfiles import make_metadata, read_run, write_bins, write_run
     from reuse.task import load_tasks

@@ -223,3 +223,15 @@ class Experiment:
             **self.figure_stage_params(FIGURE_KIND.get(fig, "curves")),
             **(self.style_params() if styled else {}),
         )
+
+    def single_run_figure_params(self, fig) -> dict:
+        """Fig. 4 and Fig. 7 show one repetition of one pair: their params, names included."""
+        label, rep = self.fig_ref(fig)
+        pair = self.pair[label]
+        return dict(
+            **self.figure_params([label], fig=fig, repetition=rep),
+            source=pair.source,
+            target=pair.target,
+            title=pair.title,
+            repetition=rep,
+        )

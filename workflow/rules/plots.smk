@@ -54,13 +54,7 @@ rule fig4:
     conda:
         "../envs/reuse.yaml"
     params:
-        **E.figure_params(
-            [E.fig_ref("fig4")[0]], fig="fig4", repetition=E.fig_ref("fig4")[1]
-        ),
-        source=E.fig_pair("fig4").source,
-        target=E.fig_pair("fig4").target,
-        title=E.fig_pair("fig4").title,
-        repetition=E.fig_ref("fig4")[1],
+        **E.single_run_figure_params("fig4"),
     script:
         "../scripts/fig4.py"
 
@@ -144,13 +138,7 @@ rule fig7:
     conda:
         "../envs/reuse.yaml"
     params:
-        **E.figure_params(
-            [E.fig_ref("fig7")[0]], fig="fig7", repetition=E.fig_ref("fig7")[1]
-        ),
-        source=E.fig_pair("fig7").source,
-        target=E.fig_pair("fig7").target,
-        title=E.fig_pair("fig7").title,
-        repetition=E.fig_ref("fig7")[1],
+        **E.single_run_figure_params("fig7"),
     script:
         "../scripts/fig7.py"
 

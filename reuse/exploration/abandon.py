@@ -11,8 +11,10 @@ commands on a similar task mostly come from contact bins and touch far more ofte
 of 10 % sits between the two: with 30 reuse steps, a task where reused commands touch no more
 often than random babbling (3 %) is abandoned with probability P(X <= 2 | 30, 0.03) = 0.94,
 while one where they touch in 30 % of steps is kept with probability 1 - P(X <= 2 | 30, 0.3)
-= 0.998. Thirty steps is about 60 interactions into a run at p_transfer = 0.5, early in the
-300-step K_boot phase, so little is spent on a useless source.
+= 0.998. On the default tasks (ball sources, five repetitions) reused commands touched in 97 to
+100 % of the first 30 reuse steps on cube and ball, and in none on cube2. Thirty steps is about
+60 interactions into a run at p_transfer = 0.5, early in the 300-step K_boot phase, so little is
+spent on a useless source.
 
 The decision is a function of the rows observed so far, so replaying a journal on resume
 reaches it at the same step.

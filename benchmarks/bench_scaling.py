@@ -1,6 +1,6 @@
 """How EXPLORE and REUSE scale with the number of interactions n (up to the follow-up's 10 000).
 
-    python benchmarks/bench_scaling.py                 # n = 1000, 2000, 5000, 10000 (slow: ~1 CPU-hour)
+    python benchmarks/bench_scaling.py                 # n = 1000, 2000, 5000, 10000 (~10-20 min)
     python benchmarks/bench_scaling.py --quick         # n = 100, 200, to check the script
     python benchmarks/bench_scaling.py --n 1000 10000  # any list of n
 
@@ -8,8 +8,9 @@ For each n, in a fresh process each (so that the peak memory is that run's): an 
 the cube task (seed 0, K_boot 300, the package defaults), then a REUSE run cube -> ball with the
 bins of that EXPLORE run (seed 1000). Reported per run: the time per step split into the model
 update (LWLR), the inverse query (L-BFGS-B on the LWLR, goal steps only) and the episode (DMP,
-arm, pybullet); the peak resident memory; and the time of the nearest-neighbour evaluation of
-the run (e(t) and coverage at every tick). The baseline of each figure is the same figure at the
+arm, pybullet); the inverse per goal step and the mean contact episode (a longer run babbles
+goals, and so touches, more often: the per-step mix changes with n); the peak resident memory;
+and the time of the nearest-neighbour evaluation of the run (e(t) and coverage at every tick). The baseline of each figure is the same figure at the
 smallest n, measured in the same invocation: the goal is a per-step time at n = 10 000 of at
 most 2x that at n = 1000. One core: BLAS threads pinned to 1. Results: printed, written to
 benchmarks/results/scaling.json and plotted in benchmarks/results/scaling.png.
@@ -75,9 +76,18 @@ def child(kind: str, n: int, source: str | None, out: str) -> dict:
     env.execute(env.motor_bounds.mean(axis=1))  # load the compiled kernels before timing
     explorer = Explorer(env, params, np.random.default_rng(0 if kind == "explore" else 1000), bins=bins)
     spent = dict.fromkeys(PARTS, 0.0)
-    explorer.model.update = _timed(spent, "update", explorer.model.update)
-    explorer.inverse.infer = _timed(spent, "inverse", explorer.inverse.infer)
-    env.execute = _timed(spent, "episode", env.execute)
+    learner = explorer.learner  # the configured learner: its update, and its inverse (with its prediction)
+    learner.observe = _timed(spent, "update", learner.observe)
+    learner.infer = _timed(spent, "inverse", learner.infer)
+    execute, episodes = env.execute, []  # (seconds, touched) per episode
+
+    def timed_execute(*args, **kwargs):
+        t = time.perf_counter()
+        outcome = execute(*args, **kwargs)
+        episodes.append((time.perf_counter() - t, bool(outcome.effect[2])))
+        spent["episode"] += episodes[-1][0]
+        return outcome
+    env.execute = timed_execute
     t0 = time.perf_counter()
     steps = explorer.run()
     total = time.perf_counter() - t0
@@ -93,6 +103,9 @@ def child(kind: str, n: int, source: str | None, out: str) -> dict:
             **{f"{k}_ms_per_step": 1e3 * v / n for k, v in spent.items()},
             "other_ms_per_step": 1e3 * (total - sum(spent.values())) / n,
             "inverse_ms_per_goal_step": 1e3 * spent["inverse"] / max(goal_steps, 1), "goal_steps": goal_steps,
+            # more goal babbling at larger n means more contact episodes, which cost more each
+            "contact_episode_ms": 1e3 * float(np.mean([t for t, c in episodes if c] or [np.nan])),
+            "other_episode_ms": 1e3 * float(np.mean([t for t, c in episodes if not c] or [np.nan])),
             "salient": int(effects[:, 2].sum()),
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
             "evaluation_s": evaluation}
@@ -163,12 +176,13 @@ def main(argv=None):
     for r in rows:
         r["step_over_smallest_n"] = r["step_ms"] / base[r["kind"]]["step_ms"]
     header = (f"{'run':8s} {'n':>6s} {'step ms':>8s} {'x n0':>5s} {'update':>7s} {'inverse':>8s} {'episode':>8s} "
-              f"{'other':>6s} {'inv/goal':>8s} {'peak MB':>8s} {'eval s':>7s}")
+              f"{'other':>6s} {'inv/goal':>8s} {'contact':>8s} {'salient':>7s} {'peak MB':>8s} {'eval s':>7s}")
     print("\n" + header)
     for r in rows:
         print(f"{r['kind']:8s} {r['n']:6d} {r['step_ms']:8.2f} {r['step_over_smallest_n']:5.2f} "
               f"{r['update_ms_per_step']:7.3f} {r['inverse_ms_per_step']:8.2f} {r['episode_ms_per_step']:8.2f} "
-              f"{r['other_ms_per_step']:6.2f} {r['inverse_ms_per_goal_step']:8.2f} {r['peak_rss_mb']:8.0f} "
+              f"{r['other_ms_per_step']:6.2f} {r['inverse_ms_per_goal_step']:8.2f} {r['contact_episode_ms']:8.2f} "
+              f"{r['salient'] / r['n']:7.2f} {r['peak_rss_mb']:8.0f} "
               f"{r['evaluation_s']:7.2f}")
     top = max(ns)
     for kind in ("explore", "reuse"):

@@ -16,7 +16,7 @@ measures:
 - the Snakemake scheduler's own CPU (its process, children excluded);
 - the no-op `snakemake -n` on the up-to-date tree, beside the bare `snakemake --version`, and
   once more with SLURM client tools on PATH whose controller never answers (a fake scontrol);
-- the claims (data/plots/claims.json): verdicts and salient / total counts per strategy.
+- the claims (data/plots/claims.json): the seven claims' rows and salient / total counts per strategy.
 
 The baseline, measured in the same invocation so that machine load shows up in both: with
 --baseline-rev, the whole measurement again on the tree of that git revision (`git archive`, in
@@ -248,11 +248,11 @@ def print_report(result: dict):
         print(f"  {what:27s} {'':15s} {cpu:8.1f} s{old}   (a job that names no --out: its rule by what ran)")
     claims = now["claims"]
     print("\nclaims:")
-    for v in claims["verdicts"]:
-        print(f"  [{'holds' if v['holds'] else 'DOES NOT HOLD'}] {v['claim']}: {v['evidence']}")
-    if base:
-        same = base["claims"]["verdicts"] == claims["verdicts"] and base["claims"]["counts"] == claims["counts"]
-        print(f"  same verdicts, evidence and counts as {label}: {same}")
+    for r in claims["rows"]:
+        print(f"  {r['id']} {r['subject']} [{r['status'].upper()}]: {r['measured']}")
+    if base:  # a baseline revision from before the claim rows has none: then they differ
+        same = base["claims"].get("rows") == claims["rows"] and base["claims"]["counts"] == claims["counts"]
+        print(f"  same claim rows and counts as {label}: {same}")
     print("\nsalient / total per strategy (pooled over repetitions):")
     for name, per in claims["counts"].items():
         cells = ", ".join(f"{s} {v['salient']}/{v['total']} ({100 * v['rate']:.1f} %)" for s, v in per.items())

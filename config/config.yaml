@@ -76,6 +76,9 @@ plots:
   font_scale: 1.0
   dpi: 150
   early_window: [100, 300]
+  late_window: [400, 700]   # claims: advantage at the end (cube target) / gone after 400 (ball)
+  end_window: 100           # claims: the last 100 interactions
+  effects_window: 300       # claims: Fig. 7's skew over the last 300 interactions
   fig4: {source: ball, target: cube, repetition: 0}
   fig6: {source: cube, target: cube2}
   fig7: {source: cube, target: ball, repetition: 0}

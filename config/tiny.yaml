@@ -11,6 +11,9 @@ pairs:
 plots:
   dpi: 60
   early_window: [20, 60]
+  late_window: [25, 60]
+  end_window: 10
+  effects_window: 30
 sweep:
   repetitions: 1
   pairs:

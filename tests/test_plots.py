@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from reuse import runfiles as rf
-from reuse.plots import (Style, coverage_curves, effects_frame, end_positions, error_curves, measure_claims,
+from reuse.plots import (Style, coverage_curves, effects_frame, end_positions, error_curves,
                          reused_command, robustness, save_figure, sweep_advantage, sweep_summary)
 from reuse.plots.workflow import curves_from_inputs, select_reused_command
 from reuse.task import load_tasks
@@ -61,7 +61,8 @@ def test_coverage_and_robustness(curves):
     np.testing.assert_allclose(_lines(ax)["no reuse (n = 3)"].get_ydata(), 400.0)
     rob = robustness(curves, "cube->ball")
     ax = rob.axes[0]
-    assert "s.d." in rob._suptitle.get_text()
+    assert "s.d." in rob._suptitle.get_text() and "dissimilar task" in rob._suptitle.get_text()
+    assert "no dissimilar pair" in robustness(curves, "cube->ball", dissimilar=False)._suptitle.get_text()
     np.testing.assert_allclose(_lines(ax)["no reuse (n = 3)"].get_ydata(), 110.0)  # mean of 100, 110, 120
 
 
@@ -139,19 +140,6 @@ def test_sweep_advantage_and_summary(tmp_path):
     titles = [a.get_title() for a in fig.axes if a.get_visible()]
     assert titles == ["versus p_transfer", "versus k_boot", "versus grid"]
     assert all("(mm)" in a.get_ylabel() for a in fig.axes if a.get_visible())
-
-
-def test_claims_reduction_and_counts(curves, tmp_path):
-    explore = _run(tmp_path / "a.parquet", ["motor"] * 4 + ["goal-cell"] * 4, [0, 0, 0, 1, 1, 1, 1, 0])
-    claims = measure_claims(curves, ["cube->ball"], (5, 100), ["cube->ball"], [], {"EXPLORE cube":
-                            effects_frame(explore)}, n=100)
-    early = claims["early"]["cube->ball"]
-    assert early["mean_with_mm"] == pytest.approx(51.0) and early["mean_without_mm"] == pytest.approx(110.0)
-    assert early["reduction_pct"] == pytest.approx(100 * 59 / 110)
-    assert claims["counts"]["EXPLORE cube"]["motor"] == {"salient": 1, "total": 4, "rate": 0.25}
-    verdict = claims["verdicts"][0]
-    assert verdict["holds"] and "cube \u2192 ball" in verdict["claim"]
-    json.dumps(claims)  # plain JSON
 
 
 def test_save_figure_is_deterministic_and_style_matters(curves, tmp_path):

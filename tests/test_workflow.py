@@ -44,7 +44,7 @@ FIG4_CHAIN = {"fig4_command:data/plots/fig4/command.json", "fig4_episode:data/pl
               "fig4:data/plots/fig4_reused_command.png"}
 FIG = {"fig5": "fig5:data/plots/fig5_error.png", "fig6": "fig6:data/plots/fig6_robustness.png",
        "fig7": "fig7:data/plots/fig7_end_positions.png", "coverage": "coverage:data/plots/coverage.png",
-       "claims": "claims:data/plots/claims.md"}
+       "claims": "claims:data/plots/claims.md", "results": "results:data/plots/results.md"}
 ALL_PLOTS = FIG4_CHAIN | set(FIG.values())
 EVERYTHING = (explore(*TASKS) | transfer("cube", "ball") | reuse(*PAIRS) | eval_explore(*TASKS)
               | eval_reuse(*PAIRS) | ALL_PLOTS)
@@ -81,6 +81,9 @@ def test_all_figures_png_svg_and_sidecar(tiny):
                                                                     side_sha(tiny, "data/reuse/ball-cube/rep0.parquet")}
     claims = (tiny / "data/plots/claims.md").read_text()
     assert "salient / total" in claims and "cube \u2192 ball" in claims
+    rows = json.loads((tiny / "data/plots/claims.json").read_text())["rows"]
+    assert {r["id"] for r in rows} == {f"C{i}" for i in range(1, 8)}  # every claim has its row
+    assert all(f"| {r['id']} | {r['subject']} |" in claims for r in rows)
     # every run's log is kept and quiet about problems
     assert not list(tiny.glob("data/**/*.tmp"))
 
@@ -121,7 +124,7 @@ def test_one_object_size_reruns_only_that_tasks_jobs(tiny):
     jobs = dry_run_jobs(tiny, extra_configs=_with(tiny, "size", {"tasks": {"ball": {"size_mm": 30.0}}}))
     assert jobs == (explore("ball") | transfer("ball") | reuse("cube-ball", "ball-cube") | eval_explore("ball")
                     | eval_reuse("cube-ball", "ball-cube") | FIG4_CHAIN
-                    | {FIG["fig5"], FIG["coverage"], FIG["claims"], FIG["fig7"]})
+                    | {FIG["fig5"], FIG["coverage"], FIG["claims"], FIG["results"], FIG["fig7"]})
 
 
 def test_plot_style_reruns_plots_only(tiny):
@@ -145,7 +148,7 @@ def test_code_change_reruns_that_stage_and_what_follows(tiny, tmp_path):
         fh.write("\n# an edit to the evaluation code\n")
     jobs = dry_run_jobs(tiny, snakefile=copy / "Snakefile")
     assert jobs == (eval_explore(*TASKS) | eval_reuse(*PAIRS)
-                    | {FIG["fig5"], FIG["fig6"], FIG["coverage"], FIG["claims"]})
+                    | {FIG["fig5"], FIG["fig6"], FIG["coverage"], FIG["claims"], FIG["results"]})
 
 
 def test_params_are_plain_python_values(tiny):

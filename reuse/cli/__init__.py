@@ -9,7 +9,7 @@ import sys
 from .. import __version__, profiling
 from ..errors import ReuseError
 
-SUBCOMMAND_MODULES = ("episode", "learning", "hardware", "provenance")
+SUBCOMMAND_MODULES = ("episode", "learning", "hardware", "provenance", "results")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from scipy.spatial.distance import cdist
 
 from ..runfiles import read_evaluation, read_run
 
@@ -69,6 +70,22 @@ def early_error(curves: pd.DataFrame, window) -> pd.DataFrame:
         raise ValueError(f"no evaluation tick in the window [{t0}, {t1}]")
     keys = ["condition", "source", "target", "pair", "rep"]
     return sel.groupby(keys, as_index=False)["error_mean"].mean().rename(columns={"error_mean": "early_error"})
+
+
+def window_error(curves: pd.DataFrame, pair: str, window) -> pd.DataFrame:
+    """Per run of the pair (with reuse) and of its target's EXPLORE (without): mean e(t) over the
+    ticks in the window."""
+    return early_error(curves_for_pair(curves, pair), window)
+
+
+def energy_distance(x, y) -> float:
+    """Energy distance (mm) between two samples of 2-D points: sqrt(2 E|X-Y| - E|X-X'| - E|Y-Y'|),
+    the V-statistic (as scipy.stats.energy_distance in 1-D). NaN when a sample has < 2 points."""
+    x, y = np.asarray(x, float).reshape(-1, 2), np.asarray(y, float).reshape(-1, 2)
+    if len(x) < 2 or len(y) < 2:
+        return float("nan")
+    value = 2 * cdist(x, y).mean() - cdist(x, x).mean() - cdist(y, y).mean()
+    return float(np.sqrt(max(value, 0.0)))
 
 
 def strategy_counts(effects: pd.DataFrame, by="strategy") -> pd.DataFrame:

@@ -79,10 +79,12 @@ def coverage_curves(curves: pd.DataFrame, pairs, style: Style = Style()):
                          "Coverage of salient effects with and without reuse (median, IQR)")
 
 
-def robustness(curves: pd.DataFrame, pair: str, style: Style = Style()):
-    """Fig. 6 analogue: the dissimilar pair, error averaged over repetitions (+-1 s.d.)."""
-    fig = _curve_panels(curves, [pair], "error_mean", ERROR_LABEL, style,
-                        "Reuse on a dissimilar task (mean, \u00b11 s.d.)", centre="mean")
+def robustness(curves: pd.DataFrame, pair: str, style: Style = Style(), dissimilar: bool = True):
+    """Fig. 6 analogue: the dissimilar pair, error averaged over repetitions (+-1 s.d.). A config
+    without a dissimilar pair shows another one, and the title says so."""
+    title = "Reuse on a dissimilar task" if dissimilar else "Reuse (no dissimilar pair in this config)"
+    fig = _curve_panels(curves, [pair], "error_mean", ERROR_LABEL, style, f"{title} (mean, \u00b11 s.d.)",
+                        centre="mean")
     fig.set_size_inches(5.0, 3.8)
     return fig
 

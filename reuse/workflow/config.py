@@ -284,9 +284,13 @@ def check_semantics(cfg: dict, sources: Sources | None = None) -> None:
     pairs = [Pair.of(p) for p in cfg["pairs"]]
     if len(set(pairs)) != len(pairs):
         raise error("pairs", "a source -> target pair is listed twice", sources)
-    t0, t1 = cfg["plots"]["early_window"]
-    if not t0 <= t1 <= n:
-        raise error("plots.early_window", f"[{t0}, {t1}] must satisfy t0 <= t1 <= n = {n}", sources)
+    for window in ("early_window", "late_window"):
+        t0, t1 = cfg["plots"][window]
+        if not t0 <= t1 <= n:
+            raise error(f"plots.{window}", f"[{t0}, {t1}] must satisfy t0 <= t1 <= n = {n}", sources)
+    for last in ("end_window", "effects_window"):
+        if cfg["plots"][last] > n:
+            raise error(f"plots.{last}", f"{cfg['plots'][last]} exceeds n = {n}", sources)
     for fig in ("fig4", "fig6", "fig7"):
         ref = cfg["plots"][fig]
         for end in ("source", "target"):

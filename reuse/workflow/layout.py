@@ -88,10 +88,10 @@ class Layout:
         return self._path("logs", os.path.splitext(rel)[0] + ".log")
 
     def figures(self) -> list[str]:
-        """Every figure, its sidecar and the claims table: the targets of `all`."""
+        """Every figure, its sidecar, the claims table and its results section: the targets of `all`."""
         return [self.plot(name, ext) for name in FIGURE_NAMES for ext in FIGURE_EXTS] + [
             self.plot("claims", ext) for ext in CLAIMS_EXTS
-        ]
+        ] + [self.plot("results", "md")]  # this config's section of docs/results.md
 
     def sweep_targets(self) -> list[str]:
         return [self.sweep_summary(ext) for ext in SWEEP_SUMMARY_EXTS]

@@ -169,11 +169,15 @@ class Experiment:
         }
 
     def count_labels(self) -> dict:
-        """Labels aligned with count_runs: the task, or the pair as the figures name it."""
+        """Labels aligned with count_runs: [task, rep], or [the pair as the figures name it, rep]."""
         return {
-            "explore": [t for t in self.tasks_of(self.pairs) for _ in range(self.reps)],
-            "reuse": [self.pair[p].arrow for p in self.pairs for _ in range(self.reps)],
+            "explore": [[t, r] for t in self.tasks_of(self.pairs) for r in range(self.reps)],
+            "reuse": [[self.pair[p].arrow, r] for p in self.pairs for r in range(self.reps)],
         }
+
+    def shapes(self) -> dict:
+        """Each task's object shape: the claims find cube -> ball and ball -> cube by it."""
+        return {t: json.loads(self.task_json[t])["shape"] for t in sorted(self.tasks)}
 
     def same_place(self, label) -> bool:
         a, b = (json.loads(self.task_json[t])["position_mm"] for t in self.pair[label])

@@ -119,6 +119,7 @@ use rule fig5 as fig6 with:
         pairs=E.arrows([E.fig_ref("fig6")[0]]),
         reuse_labels=E.curve_labels([E.fig_ref("fig6")[0]])["reuse"],
         explore_labels=E.curve_labels([E.fig_ref("fig6")[0]])["explore"],
+        dissimilar=E.arrows(E.dissimilar_pairs()),
 
 
 rule fig7:
@@ -170,6 +171,27 @@ rule claims:
         similar=E.arrows(E.similar_pairs()),
         dissimilar=E.arrows(E.dissimilar_pairs()),
         window=E.plots["early_window"],
+        late_window=E.plots["late_window"],
+        end_window=int(E.plots["end_window"]),
+        effects_window=int(E.plots["effects_window"]),
+        shapes=E.shapes(),
         n=E.n,
+        repetitions=E.reps,
     script:
         "../scripts/claims.py"
+
+
+rule results:
+    input:
+        claims=L.plot("claims", "json"),
+        reasons=str(REPO / "workflow/report/reasons.yaml"),
+    output:
+        markdown=L.plot("results", "md"),
+    log:
+        L.log("plots", "results"),
+    conda:
+        "../envs/reuse.yaml"
+    params:
+        stage_hash=E.stage_hash["plots"],
+    script:
+        "../scripts/results.py"

@@ -393,6 +393,29 @@ properties:
         description: >
           Ticks [t0, t1] averaged for the early-error comparison (claims table and sweep
           figure); t0 <= t1 <= n.
+      late_window:
+        type: array
+        items: {type: integer, minimum: 0}
+        minItems: 2
+        maxItems: 2
+        default: [400, 700]
+        description: >
+          Ticks [t0, t1] averaged for the late comparison of the claims (Fig. 5 caption: the
+          advantage lasts for a cube target and is gone after t = 400 for a ball); t0 <= t1 <= n.
+      end_window:
+        type: integer
+        minimum: 1
+        default: 100
+        description: >
+          The last interactions of a run averaged for the end-of-run comparison of the claims
+          (ticks t in [n - end_window, n]); <= n.
+      effects_window:
+        type: integer
+        minimum: 1
+        default: 300
+        description: >
+          The last interactions of a run whose salient effects the skew claim (Fig. 7) compares
+          with the source's; <= n.
       fig4:
         $ref: "#/$defs/pair_ref"
         default: {source: ball, target: cube, repetition: 0}

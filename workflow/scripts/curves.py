@@ -13,7 +13,7 @@ curves = curves_from_inputs(sm.input.reuse, sm.params.reuse_labels, sm.input.exp
 style = Style.from_dict(params)
 draw = {"fig5": error_curves, "coverage": coverage_curves}
 if sm.params.fig == "fig6":
-    fig = robustness(curves, sm.params.pairs[0], style)
+    fig = robustness(curves, sm.params.pairs[0], style, dissimilar=sm.params.pairs[0] in sm.params.dissimilar)
 else:
     fig = draw[sm.params.fig](curves, sm.params.pairs, style)
 save_with_provenance(fig, sm.output.png, sm.output.svg, sm.output.provenance, sm.input, params)

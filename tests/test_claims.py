@@ -69,7 +69,8 @@ def _runs(rng, motor_rate=0.03, goal_rate=0.9, skew=True):
 
 
 def _setup(**kw):
-    return {"n": N, "repetitions": REPS, "pairs": ["cube->ball", "ball->cube"], "shapes": {"cube": "cube", "ball": "ball"},
+    return {"n": N, "repetitions": REPS, "pairs": ["cube->ball", "ball->cube"],
+            "shapes": {"cube": "cube", "ball": "ball"},
             "similar": ["cube->ball", "ball->cube"], "dissimilar": [], "early_window": (25, 100),
             "late_window": (100, 200), "end_window": 50, "effects_window": 100, **kw}
 
@@ -244,3 +245,11 @@ def test_results_cli_one_line_errors(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "reuse", "results", "--out", str(tmp_path / "r.md"), "nonsense"],
                           capture_output=True, text=True)
     assert proc.returncode == 2 and "NAME=FRAGMENT" in proc.stderr
+
+
+def test_default_sections_follow_each_configs_output_dir():
+    from reuse.cli.results import SECTIONS, fragment_of
+
+    found = {name: fragment_of([REPO / f for f in files]) for name, files in SECTIONS}
+    assert found == {"default": "data/plots/results.md",
+                     "hardware-analogue": "data/hardware-analogue/plots/results.md"}

@@ -60,7 +60,7 @@ def test_experiment_params(exp):
                                                "explore": [["ball", 0], ["ball", 1]]}
     assert exp.count_labels()["reuse"][:2] == [["cube->ball", 0], ["cube->ball", 1]]
     assert exp.count_labels()["explore"][0] == ["ball", 0]
-    assert exp.shapes() == {"ball": "ball", "cube": "cube", "cube2": "cube"}
+    assert exp.shapes() == [["ball", "ball"], ["cube", "cube"], ["cube2", "cube"]]
     params = exp.figure_params(exp.pairs, fig="fig5")
     assert json.loads(params["stage_code"]).keys() == {"explore", "transfer", "reuse", "evaluate", "plots"}
     assert params["dpi"] == 60 and params["stage_hash"] == exp.stage_hash["plots"]

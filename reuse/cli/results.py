@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+# The sections of docs/results.md, in order: a name and the config files of its workflow, whose
+# fragment is <output_dir>/plots/results.md. Another experiment adds its entry here (or passes
+# NAME=FRAGMENT arguments).
+SECTIONS = (
+    ("default", ("config/config.yaml",)),
+    ("hardware-analogue", ("config/config.yaml", "config/hardware-analogue.yaml")),
+)
+
 
 def _section(text: str):
     import argparse
@@ -12,15 +20,24 @@ def _section(text: str):
     return name, path
 
 
-def register(sub):
-    from ..plots.results import INTRO, SECTIONS
+def fragment_of(files) -> str:
+    """The results fragment the workflow writes for these config files (under its output_dir)."""
+    from ..workflow import config as wfconfig
+    from ..workflow.layout import Layout
 
-    default = " ".join(f"{n}={p}" for n, p in SECTIONS)
+    cfg, _ = wfconfig.load(list(files))
+    return Layout(cfg["output_dir"]).plot("results", "md")
+
+
+def register(sub):
+    from ..plots.results import INTRO
+
+    default = "; ".join(f"{n}: {' + '.join(files)}" for n, files in SECTIONS)
     p = sub.add_parser(
         "results", help="assemble docs/results.md from the workflow's results fragments",
         description="Each NAME=FRAGMENT becomes a '## NAME' section of the page; the images a fragment links "
                     "are copied to <page folder>/results/NAME/. A missing fragment becomes a section saying "
-                    f"so. Default sections: {default}.")
+                    f"so. Without arguments, the sections of these configs' workflows: {default}.")
     p.add_argument("sections", nargs="*", type=_section, metavar="NAME=FRAGMENT",
                    help="sections in order (default: the default and hardware-analogue configs)")
     p.add_argument("--out", required=True, help="the page to write, e.g. docs/results.md")
@@ -29,8 +46,9 @@ def register(sub):
 
 
 def run(args) -> int:
-    from ..plots.results import SECTIONS, assemble
+    from ..plots.results import assemble
 
-    assemble(args.sections or SECTIONS, args.out, intro=args.intro)
+    sections = args.sections or [(name, fragment_of(files)) for name, files in SECTIONS]
+    assemble(sections, args.out, intro=args.intro)
     print(f"written {args.out}")
     return 0

@@ -11,6 +11,7 @@ from .style import Style, save_figure
 
 __all__ = [
     "Style", "save_figure", "evaluation_frame", "effects_frame", "curves_for_pair", "early_error",
-    "strategy_counts", "sweep_advantage", "window_error", "energy_distance", "pair_name", "pair_title", "error_curves", "coverage_curves", "robustness",
+    "strategy_counts", "sweep_advantage", "window_error", "energy_distance", "pair_name", "pair_title",
+    "error_curves", "coverage_curves", "robustness",
     "end_positions", "reused_command", "sweep_summary", "measure_claims", "claims_markdown",
 ]

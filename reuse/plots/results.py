@@ -73,11 +73,6 @@ def results_fragment(claims: dict, reasons: dict, figures=FIGURES) -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
-# The sections of docs/results.md, in order: (name, fragment). A new experiment adds its own.
-SECTIONS = (
-    ("default", "data/plots/results.md"),
-    ("hardware-analogue", "data/hardware-analogue/plots/results.md"),
-)
 COMMAND = ("snakemake -j2 all && snakemake -j2 all --configfile config/hardware-analogue.yaml && "
            "python -m reuse results --out docs/results.md")
 

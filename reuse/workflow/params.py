@@ -175,9 +175,9 @@ class Experiment:
             "reuse": [[self.pair[p].arrow, r] for p in self.pairs for r in range(self.reps)],
         }
 
-    def shapes(self) -> dict:
-        """Each task's object shape: the claims find cube -> ball and ball -> cube by it."""
-        return {t: json.loads(self.task_json[t])["shape"] for t in sorted(self.tasks)}
+    def shapes(self) -> list[list[str]]:
+        """[task, object shape] of each task: the claims find cube -> ball and ball -> cube by it."""
+        return [[t, json.loads(self.task_json[t])["shape"]] for t in sorted(self.tasks)]
 
     def same_place(self, label) -> bool:
         a, b = (json.loads(self.task_json[t])["position_mm"] for t in self.pair[label])

@@ -181,10 +181,12 @@ rule claims:
         "../scripts/claims.py"
 
 
+from reuse.plots.results import REASONS  # noqa: E402
+
+
 rule results:
     input:
         claims=L.plot("claims", "json"),
-        reasons=str(REPO / "workflow/report/reasons.yaml"),
     output:
         markdown=L.plot("results", "md"),
     log:
@@ -193,5 +195,7 @@ rule results:
         "../envs/reuse.yaml"
     params:
         stage_hash=E.stage_hash["plots"],
+        # the text, not the path: a copy of the workflow elsewhere renders the same fragment
+        reasons=(REPO / REASONS).read_text(),
     script:
         "../scripts/results.py"

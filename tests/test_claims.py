@@ -250,6 +250,6 @@ def test_results_cli_one_line_errors(tmp_path):
 def test_default_sections_follow_each_configs_output_dir():
     from reuse.cli.results import SECTIONS, fragment_of
 
-    found = {name: fragment_of([REPO / f for f in files]) for name, files in SECTIONS}
+    found = {name: fragment_of([REPO / f for f in files], fragment) for name, files, fragment in SECTIONS}
     assert found == {"default": "data/plots/results.md",
                      "hardware-analogue": "data/hardware-analogue/plots/results.md"}

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-# The sections of docs/results.md, in order: a name and the config files of its workflow, whose
-# fragment is <output_dir>/plots/results.md. Another experiment adds its entry here (or passes
-# NAME=FRAGMENT arguments).
+# The sections of docs/results.md, in order: a name, the config files of its workflow and the
+# fragment's name there (<output_dir>/plots/<fragment>.md). Another experiment adds its entry
+# here, e.g. ("learners", ("config/config.yaml",), "learners_results"), and its target to COMMAND.
 SECTIONS = (
-    ("default", ("config/config.yaml",)),
-    ("hardware-analogue", ("config/config.yaml", "config/hardware-analogue.yaml")),
+    ("default", ("config/config.yaml",), "results"),
+    ("hardware-analogue", ("config/config.yaml", "config/hardware-analogue.yaml"), "results"),
 )
 
 
@@ -20,19 +20,19 @@ def _section(text: str):
     return name, path
 
 
-def fragment_of(files) -> str:
+def fragment_of(files, fragment="results") -> str:
     """The results fragment the workflow writes for these config files (under its output_dir)."""
     from ..workflow import config as wfconfig
     from ..workflow.layout import Layout
 
     cfg, _ = wfconfig.load(list(files))
-    return Layout(cfg["output_dir"]).plot("results", "md")
+    return Layout(cfg["output_dir"]).plot(fragment, "md")
 
 
 def register(sub):
     from ..plots.results import INTRO
 
-    default = "; ".join(f"{n}: {' + '.join(files)}" for n, files in SECTIONS)
+    default = "; ".join(f"{n}: {' + '.join(files)}" for n, files, _ in SECTIONS)
     p = sub.add_parser(
         "results", help="assemble docs/results.md from the workflow's results fragments",
         description="Each NAME=FRAGMENT becomes a '## NAME' section of the page; the images a fragment links "
@@ -48,7 +48,7 @@ def register(sub):
 def run(args) -> int:
     from ..plots.results import assemble
 
-    sections = args.sections or [(name, fragment_of(files)) for name, files in SECTIONS]
+    sections = args.sections or [(name, fragment_of(files, fragment)) for name, files, fragment in SECTIONS]
     assemble(sections, args.out, intro=args.intro)
     print(f"written {args.out}")
     return 0

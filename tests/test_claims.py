@@ -253,3 +253,14 @@ def test_default_sections_follow_each_configs_output_dir():
     found = {name: fragment_of([REPO / f for f in files], fragment) for name, files, fragment in SECTIONS}
     assert found == {"default": "data/plots/results.md",
                      "hardware-analogue": "data/hardware-analogue/plots/results.md"}
+
+
+def test_source_side_bias_is_reported(tmp_path, rng):
+    from reuse.plots.claims import resultant_length
+
+    assert resultant_length(np.array([[1.0, 0.0], [1.0, 0.0]])) == pytest.approx(1.0)
+    assert resultant_length(np.array([[1.0, 0.0], [-1.0, 0.0]])) == pytest.approx(0.0)
+    curves = _curves(tmp_path, lambda t, r: 60.0, lambda t, r: 100.0)
+    (c7,) = _rows(measure_claims(curves, _runs(rng), _setup()), "C7")
+    assert 0.9 < c7["values"]["source_bias"]["median"] <= 1.0  # the cube's effects point to +y (sd 0.3 rad)
+    assert "side bias" in c7["measured"]

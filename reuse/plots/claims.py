@@ -236,6 +236,11 @@ def directions(xy: np.ndarray) -> np.ndarray:
     return xy[keep] / norm[keep, None]
 
 
+def resultant_length(units: np.ndarray) -> float:
+    """Length of the mean unit vector: 0 for directions spread evenly, 1 for all one way."""
+    return float(np.linalg.norm(units.mean(axis=0))) if len(units) else float("nan")
+
+
 def skew_rows(runs, setup) -> list[dict]:
     """C7: at the end of learning the directions of the target's salient effects are closer to the
     source's with reuse than without: energy distance per repetition, paired one-sided Wilcoxon."""
@@ -253,11 +258,12 @@ def skew_rows(runs, setup) -> list[dict]:
     rows = []
     for pair in pairs:
         source, target = _split(pair)
-        dist = {"with": [], "without": [], "with_xy": [], "without_xy": []}
+        dist = {"with": [], "without": [], "with_xy": [], "without_xy": [], "source_bias": []}
         for (name, rep), effects in sorted(runs["reuse"].items()):
             if name != pair or (source, rep) not in runs["explore"] or (target, rep) not in runs["explore"]:
                 continue
             ref = _salient_xy(runs["explore"][(source, rep)])
+            dist["source_bias"].append(resultant_length(directions(ref)))
             for key, run in (("with", effects), ("without", runs["explore"][(target, rep)])):
                 xy = _salient_xy(run, t_from)
                 dist[key].append(energy_distance(directions(xy), directions(ref)))
@@ -267,11 +273,12 @@ def skew_rows(runs, setup) -> list[dict]:
         values = {"t_from": t_from, "with": spread(a[ok]), "without": spread(b[ok]),
                   "differences": [float(x) for x in (a - b)[ok]], "repetitions_used": int(ok.sum()),
                   "repetitions": int(a.size), "with_xy_mm": spread(dist["with_xy"]),
-                  "without_xy_mm": spread(dist["without_xy"])}
+                  "without_xy_mm": spread(dist["without_xy"]), "source_bias": spread(dist["source_bias"])}
         text = (f"energy distance of directions to the source's, t \u2265 {t_from}: with reuse "
                 f"{_fmt(values['with'], digits=3)}, without {_fmt(values['without'], digits=3)} "
                 f"(of the (dx, dy) themselves: with {_fmt(values['with_xy_mm'], ' mm')}, "
-                f"without {_fmt(values['without_xy_mm'], ' mm')})")
+                f"without {_fmt(values['without_xy_mm'], ' mm')}); the source's side bias (mean resultant length "
+                f"of its directions, 0 none, 1 all one way) {_fmt(values['source_bias'], digits=2)}")
         diffs = (a - b)[ok]
         if not diffs.size or not np.any(diffs):
             rows.append(_row("C7", pair_title(pair), stat, threshold,

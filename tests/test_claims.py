@@ -252,7 +252,8 @@ def test_default_sections_follow_each_configs_output_dir():
 
     found = {name: fragment_of([REPO / f for f in files], fragment) for name, files, fragment in SECTIONS}
     assert found == {"default": "data/plots/results.md",
-                     "hardware-analogue": "data/hardware-analogue/plots/results.md"}
+                     "hardware-analogue": "data/hardware-analogue/plots/results.md",
+                     "learners": "data/plots/learners_results.md", "abandon": "data/plots/abandon_results.md"}
 
 
 def test_source_side_bias_is_reported(tmp_path, rng):

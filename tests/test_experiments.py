@@ -90,6 +90,16 @@ def test_inputs_and_labels_align():
                                          "data/plots/abandon_results.md"}
 
 
+def test_results_page_sections_are_the_fragments_the_rules_write():
+    from reuse.cli.results import SECTIONS, fragment_of
+
+    X = _experiments()
+    sections = {name: (files, fragment) for name, files, fragment in SECTIONS}
+    for exp in wfexp.EXPERIMENTS:
+        files, fragment = sections[exp]
+        assert fragment_of([REPO / f for f in files], fragment) == X.outputs(exp)["fragment"]
+
+
 @pytest.mark.parametrize("block, pairs, message", [
     ("learners", {"pairs": [{"source": "cube", "target": "nowhere"}]}, "key 'learners.pairs.0.target': unknown task"),
     ("abandon", {"dissimilar": [{"source": "cube", "target": "cube2"}, {"source": "cube", "target": "cube2"}]},

@@ -8,6 +8,8 @@ from __future__ import annotations
 SECTIONS = (
     ("default", ("config/config.yaml",), "results"),
     ("hardware-analogue", ("config/config.yaml", "config/hardware-analogue.yaml"), "results"),
+    ("learners", ("config/config.yaml",), "learners_results"),
+    ("abandon", ("config/config.yaml",), "abandon_results"),
 )
 
 

@@ -69,7 +69,7 @@ def motor_dim(path, table: pa.Table, expected: int | None) -> int:
 
 
 def check_effects(path, effects: np.ndarray, task, names) -> None:
-    """Saliency is 0 or 1; a displacement keeps the object inside its arena (names: dx, dy, saliency)."""
+    """Saliency is 0 or 1; a displacement keeps the object near its arena (names: dx, dy, saliency)."""
     wrong = np.flatnonzero((effects[:, 2] != 0.0) & (effects[:, 2] != 1.0))
     if wrong.size:
         r = int(wrong[0])
@@ -83,4 +83,4 @@ def check_effects(path, effects: np.ndarray, task, names) -> None:
         if out.size:
             r = int(out[0])
             raise RunFileError(f"{path}: column '{name}' row {r} is {float(effects[r, i])!r} mm, expected a "
-                               f"displacement in [{box[i, 0]:g}, {box[i, 1]:g}] (the object stays in its arena)")
+                               f"displacement in [{box[i, 0]:g}, {box[i, 1]:g}] (the object stays on the table around its arena)")

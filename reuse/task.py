@@ -56,11 +56,12 @@ class Task:
 
     @property
     def displacement_bounds(self):
-        """[[dx lo, hi], [dy lo, hi]]: how far the object's centre can move inside the arena walls,
-        widened by the object's size for contact penetration. An effect outside is impossible."""
-        half = self.arena_mm / 2.0
-        return [[c - half - p - self.size_mm, c + half - p + self.size_mm]
-                for c, p in zip(self.arena_centre_mm, self.position_mm)]
+        """[[dx lo, hi], [dy lo, hi]]: a sanity limit for a recorded effect, one arena width beyond
+        each wall. The walls, not this limit, keep the object in: a marker that pins the object
+        against a wall can make Bullet push it through (a few cube2 episodes, near a wall), and
+        such an effect is kept as simulated. Anything further is corrupt, not physics."""
+        half = 1.5 * self.arena_mm
+        return [[c - half - p, c + half - p] for c, p in zip(self.arena_centre_mm, self.position_mm)]
 
     def to_dict(self) -> dict:
         d = asdict(self)

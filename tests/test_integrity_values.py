@@ -46,7 +46,14 @@ def test_a_displacement_outside_the_arena(run_file, capsys):
     dx = pq.read_table(run_file).column("dx").to_numpy().copy()
     dx[4] = 1e9
     _edit(run_file, "dx", dx)
-    _transfer_error(capsys, run_file, "run.parquet: column 'dx' row 4 is 1000000000.0 mm", "stays in its arena")
+    _transfer_error(capsys, run_file, "run.parquet: column 'dx' row 4 is 1000000000.0 mm", "around its arena")
+
+
+def test_an_object_pushed_through_a_wall_is_kept():
+    """A pinned cube2 can be pushed through the 20 mm wall (seen at dy = -116 mm in a full run): the
+    limit refuses corrupt values, not what the simulation produced."""
+    box = np.asarray(load_tasks()["cube2"].displacement_bounds)
+    assert box[1, 0] < -116.3 < box[1, 1] and box[0, 1] < 1e9
 
 
 def test_saliency_is_zero_or_one(run_file, capsys):

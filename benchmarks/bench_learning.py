@@ -47,6 +47,7 @@ from reuse.exploration.transfer import transfer_bins  # noqa: E402
 from reuse.learning.inverse import LBFGSBInverse, nearest_effect_index  # noqa: E402
 from reuse.learning.lwlr import LWLRForwardModel  # noqa: E402
 from reuse.runfiles import read_run  # noqa: E402
+from reuse.salience import salient  # noqa: E402
 from reuse.task import load_tasks  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
@@ -94,7 +95,7 @@ def bench_inverse(tasks, out_dir, n_goals):
     rng = np.random.default_rng(123)
     S = env.sensory_bounds
     grid = SensoryGrid(S[:2], [20, 20])
-    cells = sorted({tuple(grid.index(y[:2])) for y in Y if y[2] >= 0.5})
+    cells = sorted({tuple(grid.index(y[:2])) for y in Y if salient(y[2])})
     half = n_goals // 2
     goals = [np.array([*rng.uniform(S[:2, 0], S[:2, 1]), 1.0]) for _ in range(half)]
     goals += [np.array([*grid.sample(rng, cells[rng.integers(len(cells))]), 1.0]) for _ in range(n_goals - half)]
@@ -107,7 +108,7 @@ def bench_inverse(tasks, out_dir, n_goals):
         "fd": LBFGSBInverse(model, gradient="finite-difference", objective="norm", maxls=20).infer_normalised,
         "reference": lambda g: reference_infer(plain, Y, Xn, g),
     }
-    out = {"n_observations": int(len(X)), "salient_observations": int((Y[:, 2] >= 0.5).sum()),
+    out = {"n_observations": int(len(X)), "salient_observations": int(salient(Y[:, 2]).sum()),
            "goals": n_goals, "load_average_at_start": os.getloadavg()}
     for name, infer in variants.items():
         cpu, reach, pred, nfev = [], [], [], []
@@ -168,7 +169,7 @@ def bench_reuse(tasks, out_dir):
     out = {"wall_s": wall, "cpu_s": cpu, "baseline_execute_only_cpu_s": env_cpu,
            "learning_overhead_cpu_s": cpu - env_cpu, "ratio_vs_execute_only": cpu / env_cpu,
            "target_s": 20.0, "meets_target": cpu <= 20.0, "strategies": strategies,
-           "salient": int(run.columns["effects"][:, 2].sum())}
+           "salient": int(salient(run.columns["effects"][:, 2]).sum())}
     print(f"reuse cube->ball 1000 steps: {cpu:.1f} s CPU ({wall:.1f} s wall); executing the same commands "
           f"alone: {env_cpu:.1f} s (ratio {cpu / env_cpu:.2f}); strategies {strategies}", flush=True)
     return out

@@ -26,6 +26,7 @@ import numpy as np
 
 from .errors import ReuseError
 from .profiling import timed_function
+from .salience import salient as is_salient
 
 N_TEST_GOALS = 150
 COVERAGE_RADIUS_MM = 12.5
@@ -148,7 +149,7 @@ def coverage(effects, ticks, radius_mm: float = COVERAGE_RADIUS_MM) -> np.ndarra
     """Union area (mm^2) of discs around the salient (dx, dy) among the first t effects."""
     effects = np.asarray(effects, dtype=float)
     r = float(radius_mm)
-    salient = effects[:, 2] >= 0.5
+    salient = is_salient(effects[:, 2])
     seen: set = set()
     centres = np.empty((0, 2))  # distinct centres so far, in order of arrival
     shares = np.empty(0)  # each one's arc integral among the discs so far

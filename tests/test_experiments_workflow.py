@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from reuse.runfiles import read_evaluation, read_run, sha256_file
+from reuse.salience import salient as is_salient
 from tests.workflow_support import dry_run_jobs, make_workdir, snakemake
 
 OUTPUTS = ["learners.png", "learners.svg", "learners_claims.md", "learners_claims.json", "learners_results.md",
@@ -78,7 +79,7 @@ def test_abandon_rows_come_from_the_run_files(done):
         assert rows[pair]["wasted_steps_abandoning reuse"] == pytest.approx(np.mean(wasted))
         plain = read_run(done / f"data/reuse/{label}/rep0.parquet")  # plain reuse: the main experiment's run
         assert not plain.meta["params"]["abandon"] and plain.meta["reuse_abandoned_at"] is None
-        salient = sum(int((read_run(done / f"data/explore/cube/rep{r}.parquet").columns["effects"][:, 2] > 0.5).sum())
+        salient = sum(int(is_salient(read_run(done / f"data/explore/cube/rep{r}.parquet").columns["effects"][:, 2]).sum())
                       for r in range(2))
         assert rows[pair]["source_salient_commands"] == salient
         assert rows[pair]["source_salient_commands_reaching_target"] <= salient

@@ -7,6 +7,7 @@ from reuse import dmp
 from reuse.errors import ReuseError
 from reuse.learning.inverse import LBFGSBInverse, nearest_effect_index
 from reuse.learning.lwlr import LWLRForwardModel
+from reuse.salience import salient as is_salient
 
 
 def smooth_model(rng, n=400):
@@ -128,7 +129,7 @@ def test_saliency_weight_keeps_contact_that_weight_one_trades_away(rng):
         goal = np.array([gx, 5.0, 1.0])
         for w, tally in ((1.0, "one"), (1000.0, "heavy")):
             x = LBFGSBInverse(model, saliency_weight=w).infer(goal)
-            salient = model.predict(x)[2] >= 0.5
+            salient = bool(is_salient(model.predict(x)[2]))
             if tally == "one":
                 lost += not salient
             else:

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import RunFileError
 from ..runfiles import Step, make_metadata, read_run, read_steps, write_run
+from ..salience import salient
 from ..scene import replay
 from ..task import Task
 
@@ -48,4 +49,4 @@ def replay_run(run_path, task: Task, out_path, prefilter: bool = True) -> dict:
         params={"source_kind": src["kind"], "source_task": (src.get("task") or {}).get("name"),
                 "source_params": src["params"], "prefilter": bool(prefilter)})
     write_run(steps, out_path, meta, motor_dim=run.columns["commands"].shape[1], marker_paths=True)
-    return {"rows": len(steps), "salient": int(sum(s.effect[2] > 0 for s in steps))}
+    return {"rows": len(steps), "salient": int(sum(bool(salient(s.effect[2])) for s in steps))}

@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from ..salience import salient as is_salient
 from .data import early_error, energy_distance, pair_title, strategy_counts, window_error
 
 ALPHA = 0.05              # one-sided tests over repetitions
@@ -182,7 +183,7 @@ def _rates(runs: dict, task: str, strategies) -> tuple[list, list, int, int]:
         if name != task:
             continue
         part = effects[effects["strategy"].isin(strategies)]
-        salient, total = int((part["saliency"] > 0.5).sum()), int(len(part))
+        salient, total = int(is_salient(part["saliency"]).sum()), int(len(part))
         salient_sum, total_sum = salient_sum + salient, total_sum + total
         totals.append(total)
         rates.append(salient / total if total else float("nan"))
@@ -225,7 +226,7 @@ def contact_rows(runs, setup) -> list[dict]:
 
 def _salient_xy(effects: pd.DataFrame, t_from: int | None = None) -> np.ndarray:
     part = effects if t_from is None else effects[effects["t"] >= t_from]
-    part = part[part["saliency"] > 0.5]
+    part = part[is_salient(part["saliency"])]
     return part[["dx", "dy"]].to_numpy(float)
 
 

@@ -13,6 +13,7 @@ import pandas as pd
 from scipy.spatial.distance import cdist
 
 from ..runfiles import read_evaluation, read_run
+from ..salience import salient as is_salient
 
 
 def pair_name(source: str, target: str) -> str:
@@ -91,7 +92,7 @@ def energy_distance(x, y) -> float:
 def strategy_counts(effects: pd.DataFrame, by="strategy") -> pd.DataFrame:
     """Salient and total interactions per strategy (or group)."""
     g = effects.groupby(by)["saliency"]
-    out = pd.DataFrame({"salient": g.apply(lambda s: int((s > 0.5).sum())), "total": g.size()})
+    out = pd.DataFrame({"salient": g.apply(lambda s: int(is_salient(s).sum())), "total": g.size()})
     return out.reset_index()
 
 

@@ -16,6 +16,7 @@ import pandas as pd
 from scipy import stats
 
 from ..runfiles import read_run
+from ..salience import salient
 from .data import evaluation_frame, pair_title
 from .figures import ERROR_LABEL, T_LABEL, _band, _grid
 from .style import Style
@@ -284,7 +285,7 @@ def reuse_record(path) -> dict:
     step where reuse stopped (the metadata's `reuse_abandoned_at`, None if it never stopped)."""
     run = read_run(path)
     reuse = run.columns["strategy"] == "reuse"
-    return {"reuse_steps": int(reuse.sum()), "salient_reuse_steps": int((run.columns["effects"][reuse, 2] > 0.5).sum()),
+    return {"reuse_steps": int(reuse.sum()), "salient_reuse_steps": int(salient(run.columns["effects"][reuse, 2]).sum()),
             "stopped_at": run.meta.get("reuse_abandoned_at")}
 
 
@@ -296,7 +297,7 @@ def reach_overlap(source_run, target_tasks: dict) -> dict:
     from ..scene import scene_for
 
     c = read_run(source_run).columns
-    commands = c["commands"][c["effects"][:, 2] > 0.5]
+    commands = c["commands"][salient(c["effects"][:, 2])]
     scenes = {name: scene_for(task) for name, task in target_tasks.items()}
     reach = dict.fromkeys(scenes, 0)
     for x in commands:

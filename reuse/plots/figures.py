@@ -15,6 +15,7 @@ import pandas as pd
 import matplotlib.pyplot as plt
 from matplotlib.patches import Circle, Rectangle
 
+from ..salience import salient as is_salient
 from .data import curves_for_pair, pair_title
 from .style import CONDITIONS, STRATEGY_GROUPS, Style, condition_colours, strategy_colours
 
@@ -103,7 +104,7 @@ def end_positions(panels, style: Style = Style(), limit_mm: float = 150.0):
                 ax.axis("off")
                 continue
             part = effects if group == "all" else effects[effects["group"] == group]
-            salient = part[part["saliency"] > 0.5]
+            salient = part[is_salient(part["saliency"])]
             colour = "0.3" if group == "all" else colours[group]
             ax.scatter(salient["dx"], salient["dy"], s=6, color=colour, alpha=0.6, lw=0)
             ax.plot([0], [0], marker="+", color="k", ms=8)

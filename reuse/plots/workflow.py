@@ -13,6 +13,7 @@ from .. import provenance
 from ..atomic import atomic_path
 from ..errors import RunFileError
 from ..runfiles import read_run, sha256_file
+from ..salience import salient as is_salient
 from .data import evaluation_frame
 from .style import Style, save_figure
 
@@ -38,7 +39,7 @@ def select_reused_command(run_path) -> dict:
     run = read_run(run_path)
     c = run.columns
     reuse = np.flatnonzero(c["strategy"] == "reuse")
-    salient = reuse[c["effects"][reuse, 2] > 0.5]
+    salient = reuse[is_salient(c["effects"][reuse, 2])]
     if salient.size:
         row, why = int(salient[0]), "first reuse step with a salient effect"
     elif reuse.size:

@@ -10,6 +10,7 @@ the missing column.)
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -49,12 +50,11 @@ def write_table(table: pa.Table, meta: dict, path, sort_keys: bool = True) -> Pa
     return path
 
 
-def read_table(path) -> tuple[pa.Table, bytes | None]:
-    """The table (every page checksum verified) and its raw `reuse` metadata (digest verified)."""
-    path = Path(path)
+@contextlib.contextmanager
+def _reading(path: Path):
+    """Turn what pyarrow raises on a bad file into one line naming the file."""
     try:
-        table = pq.read_table(path, page_checksum_verification=True)
-        names = table.column_names
+        yield
     except UnicodeDecodeError:
         raise RunFileError(f"{path}: a column name is not valid UTF-8 (the file is corrupt; recompute it)") from None
     except FileNotFoundError:
@@ -66,22 +66,37 @@ def read_table(path) -> tuple[pa.Table, bytes | None]:
                                f"recompute it)") from None
         raise RunFileError(f"{path}: not a readable Parquet file ({text.splitlines()[0] if text else exc!r})") \
             from None
+
+
+def read_table(path) -> tuple[pa.Table, bytes | None]:
+    """The table (every page checksum verified) and its raw `reuse` metadata (digest verified)."""
+    path = Path(path)
+    with _reading(path):
+        table = pq.read_table(path, page_checksum_verification=True)
+        names = table.column_names
     return table, _verified(path, table.schema.metadata or {}, names)
+
+
+def read_json_table(path, expected: str) -> tuple[pa.Table, dict]:
+    """The table and its `reuse` metadata as a JSON object; `expected` says what file it should be."""
+    table, raw = read_table(path)
+    if raw is None:
+        raise RunFileError(f"{path}: metadata key 'reuse' is missing, expected {expected}")
+    try:
+        meta = json.loads(raw)
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise RunFileError(f"{path}: metadata 'reuse' is not valid JSON") from None
+    if not isinstance(meta, dict):
+        raise RunFileError(f"{path}: metadata 'reuse' must be a JSON object")
+    return table, meta
 
 
 def read_metadata(path) -> bytes | None:
     """Only the raw `reuse` metadata (digest verified), without reading any page."""
     path = Path(path)
-    try:
+    with _reading(path):
         schema = pq.read_schema(path)
         names = schema.names
-    except UnicodeDecodeError:
-        raise RunFileError(f"{path}: a column name is not valid UTF-8 (the file is corrupt; recompute it)") from None
-    except FileNotFoundError:
-        raise RunFileError(f"{path}: no such file") from None
-    except (OSError, pa.ArrowException) as exc:
-        raise RunFileError(f"{path}: not a readable Parquet file ({str(exc).splitlines()[0] if str(exc) else exc!r})") \
-            from None
     return _verified(path, schema.metadata or {}, names)
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import json
 import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,7 +27,7 @@ import pyarrow.parquet as pq
 from . import __version__
 from .errors import RunFileError
 from .exploration.step import Step  # the record a run file holds one row of (re-exported)
-from .parquetio import read_table, write_table
+from .parquetio import read_json_table, write_table
 from .profiling import timed_function
 from .runcheck import check_effects as _check_effects, column as _column, is_int as _is_int, motor_columns  # noqa: F401
 from .runcheck import motor_dim as _motor_dim
@@ -145,15 +144,7 @@ class Loaded:
 
 def _open(path, schema: str) -> tuple[pa.Table, dict]:
     path = Path(path)
-    table, raw = read_table(path)
-    if raw is None:
-        raise RunFileError(f"{path}: metadata key 'reuse' is missing, expected a reuse {schema} file")
-    try:
-        meta = json.loads(raw)
-    except (UnicodeDecodeError, json.JSONDecodeError):
-        raise RunFileError(f"{path}: metadata 'reuse' is not valid JSON") from None
-    if not isinstance(meta, dict):
-        raise RunFileError(f"{path}: metadata 'reuse' must be a JSON object")
+    table, meta = read_json_table(path, f"a reuse {schema} file")
     if meta.get("schema") != schema:
         raise RunFileError(f"{path}: metadata field 'schema' is {meta.get('schema')!r}, expected {schema!r}")
     if not _is_int(meta.get("schema_version")) or meta.get("schema_version") not in READABLE_VERSIONS[schema]:

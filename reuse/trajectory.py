@@ -7,15 +7,13 @@ task, command, truncated, backend, code_version).
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pandas as pd
 import pyarrow as pa
 
 from .environment import TRAJECTORY_COLUMNS, Recording
 from .errors import RunFileError
-from .parquetio import read_table, write_table
+from .parquetio import read_json_table, write_table
 from .runfiles import code_version
 
 SCHEMA = "trajectory"
@@ -35,15 +33,7 @@ def write_trajectory(recording: Recording, path, task=None, command=None, trunca
 
 def read_trajectory(path) -> tuple[pd.DataFrame, dict]:
     """Read and validate a trajectory file; errors name the file and the field."""
-    table, raw = read_table(path)
-    if raw is None:
-        raise RunFileError(f"{path}: missing 'reuse' metadata, expected a trajectory file")
-    try:
-        meta = json.loads(raw)
-    except (UnicodeDecodeError, json.JSONDecodeError):
-        raise RunFileError(f"{path}: metadata 'reuse' is not valid JSON") from None
-    if not isinstance(meta, dict):
-        raise RunFileError(f"{path}: metadata 'reuse' must be a JSON object")
+    table, meta = read_json_table(path, "a trajectory file")
     if meta.get("schema") != SCHEMA or isinstance(meta.get("schema_version"), bool) \
             or meta.get("schema_version") != SCHEMA_VERSION:
         raise RunFileError(f"{path}: schema {meta.get('schema')!r} version {meta.get('schema_version')!r}, "

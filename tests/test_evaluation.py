@@ -6,6 +6,7 @@ import pytest
 from reuse import evaluation as ev
 from reuse.environment import SimEnvironment
 from reuse.exploration.explore import ExplorationParams, explore
+from reuse.salience import salient
 
 S = [[-150.0, 150.0], [-150.0, 150.0], [0.0, 1.0]]
 
@@ -64,40 +65,6 @@ def test_coverage_is_exact_for_known_shapes(rng):
     assert area(c, r) == pytest.approx(inside.sum() * h * h, rel=2e-3)
 
 
-def _reference_union_area(centres, r):
-    """The coverage of every tick computed from scratch: the evaluation's first implementation."""
-    c = np.unique(np.asarray(centres, dtype=float).reshape(-1, 2), axis=0)
-    if len(c) == 0:
-        return 0.0
-    total = 0.0
-    two_pi = 2.0 * np.pi
-    for i in range(len(c)):
-        delta = c - c[i]
-        dist = np.hypot(delta[:, 0], delta[:, 1])
-        near = (dist < 2.0 * r) & (dist > 0)
-        if near.any():
-            phi = np.arctan2(delta[near, 1], delta[near, 0])
-            half = np.arccos(dist[near] / (2.0 * r))
-            lo = np.mod(phi - half, two_pi)
-            hi = lo + 2.0 * half
-            wrap = hi > two_pi
-            lo = np.concatenate([lo, np.zeros(wrap.sum())])
-            hi = np.concatenate([np.minimum(hi, two_pi), hi[wrap] - two_pi])
-            order = np.argsort(lo)
-            lo, hi = lo[order], hi[order]
-            reach = np.maximum.accumulate(hi)
-            starts = np.concatenate([[0.0], reach])
-            ends = np.concatenate([lo, [two_pi]])
-            keep = ends > starts
-            a, b = starts[keep], ends[keep]
-        else:
-            a, b = np.array([0.0]), np.array([two_pi])
-        cx, cy = c[i]
-        total += 0.5 * np.sum(r * r * (b - a) + cx * r * (np.sin(b) - np.sin(a))
-                              - cy * r * (np.cos(b) - np.cos(a)))
-    return float(total)
-
-
 def _reference_nearest_errors(effects, goals, ticks):
     d = np.sqrt(((goals[:, None, :] - effects[None, :, :]) ** 2).sum(-1))
     rows = np.array([np.argmin(d[:, :t], axis=1) for t in ticks])
@@ -118,8 +85,9 @@ def _clustered_effects(rng, n):
 def test_incremental_evaluation_equals_from_scratch_bit_for_bit(rng, n):
     effects = _clustered_effects(rng, n)
     ticks = ev.evaluation_ticks(n)
-    sal = effects[:, 2] >= 0.5
-    scratch = [_reference_union_area(effects[:t][sal[:t], :2], 12.5) for t in ticks]
+    sal = salient(effects[:, 2])
+    # union_area is the plain from-scratch computation: the incremental path must equal it exactly
+    scratch = [ev.union_area(effects[:t][sal[:t], :2], 12.5) for t in ticks]
     np.testing.assert_array_equal(ev.coverage(effects, ticks), scratch)
     goals = ev.test_goals(S, 150, 2)
     errors, rows = ev.nearest_neighbour_errors(effects, goals, ticks)

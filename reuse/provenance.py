@@ -117,8 +117,8 @@ class _Walker:
         return node
 
 
-def build_record(figures, inputs, sidecar, *, params: dict, config_hash: str, code_version: str,
-                 stage_code_versions: dict | None = None, root=".", extra: dict | None = None) -> dict:
+def build_record(figures, inputs, sidecar, *, params: dict, config_hash: str, pipeline_hash: str,
+                 stage_hashes: dict | None = None, root=".", extra: dict | None = None) -> dict:
     """The sidecar content for `figures` drawn from `inputs` (paths relative to `root`)."""
     root = Path(root).resolve()
     walker = _Walker(root)
@@ -128,8 +128,8 @@ def build_record(figures, inputs, sidecar, *, params: dict, config_hash: str, co
         "sidecar": str(sidecar),
         "figures": [{"path": str(f), "sha256": sha256_file(walker.resolve(str(f)))} for f in figures],
         "config_hash": config_hash,
-        "code_version": code_version,
-        "stage_code_versions": dict(sorted((stage_code_versions or {}).items())),
+        "pipeline_hash": pipeline_hash,
+        "stage_hashes": dict(sorted((stage_hashes or {}).items())),
         "params": params,
         "packages": package_versions(),
         "inputs": [walker.node(str(p)) for p in inputs],
@@ -140,14 +140,6 @@ def build_record(figures, inputs, sidecar, *, params: dict, config_hash: str, co
 def write_record(record: dict, path) -> None:
     with atomic_path(path, suffix=".json") as tmp:
         Path(tmp).write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
-
-
-def write_sidecar(figures, inputs, **kwargs) -> Path:
-    """Write the sidecar beside the first figure (after the figures exist: it hashes them)."""
-    sidecar = sidecar_path(figures[0])
-    root = Path(kwargs.get("root", "."))
-    write_record(build_record(figures, inputs, sidecar, **kwargs), sidecar if sidecar.is_absolute() else root / sidecar)
-    return sidecar
 
 
 # -- reading and verifying --------------------------------------------------------------------
@@ -263,7 +255,7 @@ def format_tree(record: dict, status: dict) -> str:
     lines = []
     figs = ", ".join(f["path"] for f in record["figures"])
     lines.append(f"{figs}  [{status.get(record['figures'][0]['path'], '?')}]")
-    lines.append(f"  config hash {record.get('config_hash')}, code version {record.get('code_version')}, "
+    lines.append(f"  config hash {record.get('config_hash')}, pipeline hash {record.get('pipeline_hash')}, "
                  f"reuse {record.get('packages', {}).get('reuse')}")
 
     def walk(node, prefix, last):

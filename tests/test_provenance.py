@@ -45,15 +45,15 @@ def tree(tmp_path, monkeypatch):
     (tmp_path / png).write_bytes(b"png")
     (tmp_path / svg).write_bytes(b"svg")
     write_provenance([png, svg], "data/plots/fig.provenance.json", ["data/evaluate/re.parquet", "data/evaluate/ex.parquet"],
-                     {"config_hash": "c0ffee", "code_all": "abc", "code": "p1", "stage_code": '{"explore": "e1"}',
+                     {"config_hash": "c0ffee", "pipeline_hash": "abc", "stage_hash": "p1", "stage_hashes": '{"explore": "e1"}',
                       "style": "whitegrid", "reuse_labels": [["cube", "ball", 0]]})
     return tmp_path
 
 
 def test_sidecar_holds_the_whole_chain_with_hashes(tree):
     rec = json.loads((tree / "data/plots/fig.provenance.json").read_text())
-    assert rec["schema"] == "provenance" and rec["config_hash"] == "c0ffee" and rec["code_version"] == "abc"
-    assert rec["stage_code_versions"] == {"explore": "e1"} and rec["params"]["style"] == "whitegrid"
+    assert rec["schema"] == "provenance" and rec["config_hash"] == "c0ffee" and rec["pipeline_hash"] == "abc"
+    assert rec["stage_hashes"] == {"explore": "e1"} and rec["params"]["style"] == "whitegrid"
     assert "reuse_labels" not in rec["params"]
     assert rec["packages"]["numpy"] == np.__version__ and rec["packages"]["reuse"]
     assert [f["path"] for f in rec["figures"]] == ["data/plots/fig.png", "data/plots/fig.svg"]
@@ -98,7 +98,7 @@ def test_stale_link_drawn_from_an_outdated_chain(tree):
     # the source run changes after the bins were made, and the figure is (wrongly) redrawn
     rf.write_run(_steps(5, 7), "data/explore/src.parquet", _meta("run", "explore"), 26)
     write_provenance(["data/plots/fig.png"], "data/plots/fig.provenance.json", ["data/evaluate/re.parquet"],
-                     {"config_hash": "c", "code_all": "a"})
+                     {"config_hash": "c", "pipeline_hash": "a"})
     _tree, problems = provenance.check_file("data/plots/fig.png")
     assert [(p.what, p.path) for p in problems] == [("stale", "data/explore/src.parquet")]
     assert problems[0].chain[0] == "data/transfer/bins.parquet"

@@ -72,7 +72,7 @@ def test_all_figures_png_svg_and_sidecar(tiny):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert b"<svg" in svg.read_bytes()[:2000]
         side = json.loads((tiny / f"data/plots/{name}.provenance.json").read_text())
-        assert side["inputs"] and side["config_hash"] and side["code_version"]
+        assert side["inputs"] and side["config_hash"] and side["pipeline_hash"]
     # Fig. 4 executes the reused command again: a deterministic scene gives the recorded effect
     command = json.loads((tiny / "data/plots/fig4/command.json").read_text())
     effect = json.loads((tiny / "data/plots/fig4/effect.json").read_text())
@@ -179,7 +179,7 @@ def test_report_has_categories_and_provenance_captions(tiny):
     html = (tiny / "data/report.html").read_text()
     side = json.loads((tiny / "data/plots/fig5_error.provenance.json").read_text())
     for text in ("Figures", "Claims", "fig5_error.png", "fig7_end_positions.png", "Config hash",
-                 side["config_hash"], side["code_version"], "data/evaluate/reuse/cube-ball/rep0.parquet"):
+                 side["config_hash"], side["pipeline_hash"], "data/evaluate/reuse/cube-ball/rep0.parquet"):
         assert text in html, text
 
 
@@ -199,7 +199,7 @@ def test_reuse_provenance_on_real_figures(tiny, tmp_path):
                  "data/explore/cube/rep0.parquet  (explore, task cube, seed 0)"):
         assert line in out, line
     side = json.loads((tiny / "data/plots/fig5_error.provenance.json").read_text())
-    assert set(side["stage_code_versions"]) == {"explore", "transfer", "reuse", "evaluate", "plots"}
+    assert set(side["stage_hashes"]) == {"explore", "transfer", "reuse", "evaluate", "plots"}
     # a changed source run, in a copy of the tree
     copy = tmp_path / "copy"
     shutil.copytree(tiny / "data", copy / "data")

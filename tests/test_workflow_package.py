@@ -62,7 +62,7 @@ def test_experiment_params(exp):
     assert exp.count_labels()["explore"][0] == ["ball", 0]
     assert exp.shapes() == [["ball", "ball"], ["cube", "cube"], ["cube2", "cube"]]
     params = exp.figure_params(exp.pairs, fig="fig5")
-    assert json.loads(params["stage_code"]).keys() == {"explore", "transfer", "reuse", "evaluate", "plots"}
+    assert json.loads(params["stage_hashes"]).keys() == {"explore", "transfer", "reuse", "evaluate", "plots"}
     assert params["dpi"] == 60 and params["stage_hash"] == exp.stage_hash["plots"]
     # the config hash covers what the figure depends on: style for figures, not for the table
     assert exp.figure_config_hash(exp.pairs, styled=False) != exp.figure_config_hash(exp.pairs)

@@ -73,8 +73,8 @@ def sidecar_params(params: dict) -> dict:
     """Plain params for the sidecar (drops the label lists, which the inputs already show)."""
     skip = {"reuse_labels", "explore_labels", "explore_count_labels", "reuse_count_labels"}
     out = {k: v for k, v in params.items() if k not in skip}
-    if isinstance(out.get("stage_code"), str):
-        out["stage_code"] = json.loads(out["stage_code"])
+    if isinstance(out.get("stage_hashes"), str):
+        out["stage_hashes"] = json.loads(out["stage_hashes"])
     return out
 
 
@@ -89,6 +89,6 @@ def write_provenance(outputs, sidecar, inputs, params: dict) -> None:
     p = sidecar_params(params)
     record = provenance.build_record(
         [str(o) for o in outputs], [str(i) for i in inputs], str(sidecar),
-        params=p, config_hash=p.get("config_hash"), code_version=p.get("code_all"),
-        stage_code_versions=p.get("stage_code"))
+        params=p, config_hash=p.get("config_hash"), pipeline_hash=p.get("pipeline_hash"),
+        stage_hashes=p.get("stage_hashes"))
     provenance.write_record(record, sidecar)

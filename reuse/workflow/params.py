@@ -215,8 +215,8 @@ class Experiment:
         """The plots' own hash, and the combined and per-stage hashes of a kind of figure."""
         return dict(
             stage_hash=self.stage_hash["plots"],
-            code_all=canonical_hash(self.stage_hashes_of(kind)),
-            stage_code=json.dumps(self.stage_hashes_of(kind), sort_keys=True),
+            pipeline_hash=canonical_hash(self.stage_hashes_of(kind)),
+            stage_hashes=json.dumps(self.stage_hashes_of(kind), sort_keys=True),
         )
 
     def figure_params(self, pairs, fig, styled=True, **extra) -> dict:

@@ -38,7 +38,7 @@ from reuse.hardware.config import load_config  # noqa: E402
 from reuse.hardware.driver import ArmDriver  # noqa: E402
 from reuse.hardware.emulator import BusEmulator  # noqa: E402
 from reuse.hardware.realtime import RealTimeSlots  # noqa: E402
-from reuse.scene import replay  # noqa: E402
+from reuse.scene import run_marker_path  # noqa: E402
 from reuse.task import resolve_task  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
@@ -130,7 +130,7 @@ def time_replay(log, task, repeats):
     for _ in range(repeats):
         t0 = time.perf_counter()
         path = cap.fk_path(log, 10.0, 100.0)
-        result = replay(path.time_s, path.marker_mm, task)
+        result = run_marker_path(path.time_s, path.marker_mm, task)
         times.append(time.perf_counter() - t0)
     return float(np.median(times) * 1e3), result
 

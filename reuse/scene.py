@@ -389,7 +389,7 @@ def scene_for(task: Task) -> Scene:
     return _SCENES[key]
 
 
-def replay(time_s, marker_mm, task: Task, prefilter: bool = True, early_stop: bool = True,
-           record: bool = False) -> SceneResult:
+def run_marker_path(time_s, marker_mm, task: Task, prefilter: bool = True, early_stop: bool = True,
+                    record: bool = False) -> SceneResult:
     """Run a marker path (simulated or captured on hardware) through the task's scene."""
     return scene_for(task).run(time_s, marker_mm, prefilter=prefilter, early_stop=early_stop, record=record)

@@ -27,7 +27,7 @@ from reuse.hardware.motive import write_motive_csv
 from reuse.hardware.natnet_client import FakeNatNetServer
 from reuse.hardware.replay import replay_run
 from reuse.runfiles import Step, make_metadata, read_run, read_steps, write_run
-from reuse.scene import replay
+from reuse.scene import run_marker_path
 from reuse.task import resolve_task
 
 FAST = dmp.DmpParams(real_time_per_tau_s=1.0)
@@ -118,7 +118,7 @@ def test_hybrid_interaction_end_to_end(task, commands, emulator, tmp_path):
         # The marker path is the forward kinematics of the measured joints, and the effect is
         # exactly what the scene makes of that path (hybrid replay is deterministic).
         np.testing.assert_allclose(rec.marker_mm, arm.forward_kinematics(rec.q_deg), atol=1e-9)
-        same_effect(replay(rec.time_s, rec.marker_mm, task).effect, o.effect)
+        same_effect(run_marker_path(rec.time_s, rec.marker_mm, task).effect, o.effect)
         # The played path stays close to the planned one (servo lag at ~100 deg/s).
         _, q_plan = dmp.joint_trajectories(x, FAST)
         assert np.abs(rec.q_deg - q_plan).mean() < 5.0
@@ -227,7 +227,7 @@ def test_motive_csv_capture_source(task, commands, emulator, tmp_path):
         assert 0.15 < float(z["capture_offset_s"]) < 1.0  # the take began before the move
     gap = np.linalg.norm(o.recording.marker_mm - arm.forward_kinematics(o.recording.q_deg), axis=1)
     assert np.median(gap) < 3.0  # camera and joint reads see the same arm at other instants
-    same_effect(replay(o.recording.time_s, o.recording.marker_mm, task).effect, o.effect)
+    same_effect(run_marker_path(o.recording.time_s, o.recording.marker_mm, task).effect, o.effect)
 
 
 def test_natnet_capture_source_follows_the_emulated_arm(task, commands, emulator, tmp_path):
@@ -248,7 +248,7 @@ def test_natnet_capture_source_follows_the_emulated_arm(task, commands, emulator
     fk = arm.forward_kinematics(o.recording.q_deg)  # measured joints, resampled to the same grid
     err = np.linalg.norm(o.recording.marker_mm - fk, axis=1)
     assert np.median(err) < 3.0  # both see the same arm; differences come from sampling instants
-    same_effect(replay(o.recording.time_s, o.recording.marker_mm, task).effect, o.effect)
+    same_effect(run_marker_path(o.recording.time_s, o.recording.marker_mm, task).effect, o.effect)
 
 
 # -- reuse replay -------------------------------------------------------------------------
@@ -282,7 +282,7 @@ def test_replay_a_run_on_another_task(task, commands, tmp_path):
         np.testing.assert_array_equal(r.command, s.command)
         assert r.marker == s.marker and r.strategy == s.strategy
         m = np.column_stack([s.marker[k] for k in "xyz"])
-        same_effect(r.effect, replay(np.array(s.marker["time_s"]), m, task).effect)
+        same_effect(r.effect, run_marker_path(np.array(s.marker["time_s"]), m, task).effect)
     # Replaying on the same task reproduces the recorded effects.
     same = tmp_path / "same.parquet"
     replay_run(src, ball, same)

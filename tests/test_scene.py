@@ -9,7 +9,7 @@ import pytest
 
 from reuse import errors
 from reuse.environment import SimEnvironment, marker_path
-from reuse.scene import Episode, RestRule, Scene, replay
+from reuse.scene import Episode, RestRule, Scene, run_marker_path
 from reuse.task import Task, load_tasks, resolve_task
 from tests.conftest import random_commands
 
@@ -159,7 +159,7 @@ def test_replay_runs_the_same_scene_code(tasks, rng):
     env = SimEnvironment(tasks["cube"])
     x = _touching(env, rng, 1)[0]
     time_s, _, marker, _ = marker_path(x)
-    assert np.array_equal(replay(time_s, marker, tasks["cube"]).effect, env.execute(x).effect)
+    assert np.array_equal(run_marker_path(time_s, marker, tasks["cube"]).effect, env.execute(x).effect)
 
 
 def test_recording_has_every_sample(tasks, rng):

@@ -44,6 +44,12 @@ _fraction = _checked(float, lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]")
 _positive_float = _checked(float, lambda v: v > 0 and np.isfinite(v), "a positive number")
 
 
+def _param(p, flag: str, kind, text: str, after: str = "") -> None:
+    """An option whose default is the ExplorationParams field of its name, said at the end of its help."""
+    default = D[flag[2:].replace("-", "_")]
+    p.add_argument(flag, type=kind, default=default, help=f"{text} (default {default:g}{after})")
+
+
 def _task_args(p):
     p.add_argument("--task", required=True,
                    help="task name from the tasks file, or a task JSON object (what the workflow passes)")
@@ -62,28 +68,20 @@ def _grid_args(p, what):
 def _exploration_args(p, reuse: bool):
     _task_args(p)
     p.add_argument("--seed", type=int, required=True, help="seed of the run's numpy random Generator")
-    p.add_argument("--n", type=_positive_int, default=D["n"], help=f"interactions (default {D['n']})")
-    p.add_argument("--k-boot", type=_non_negative_int, default=D["k_boot"],
-                   help=f"K_boot: first steps that are always motor (or reuse) babbling (default {D['k_boot']})")
-    p.add_argument("--p-goal", type=_probability, default=D["p_goal"],
-                   help=f"p_goal: probability of goal babbling after K_boot (default {D['p_goal']})")
-    p.add_argument("--p-random", type=_probability, default=D["p_random"],
-                   help="p_random: probability that a goal is uniform in S rather than in a "
-                        f"salient grid cell (default {D['p_random']})")
+    _param(p, "--n", _positive_int, "interactions")
+    _param(p, "--k-boot", _non_negative_int, "K_boot: first steps that are always motor (or reuse) babbling")
+    _param(p, "--p-goal", _probability, "p_goal: probability of goal babbling after K_boot")
+    _param(p, "--p-random", _probability,
+           "p_random: probability that a goal is uniform in S rather than in a salient grid cell")
     if reuse:
-        p.add_argument("--p-transfer", type=_probability, default=D["p_transfer"],
-                       help="p_transfer: probability that a motor-babbling step reuses a binned "
-                            f"source command (default {D['p_transfer']})")
+        _param(p, "--p-transfer", _probability,
+               "p_transfer: probability that a motor-babbling step reuses a binned source command")
     _grid_args(p, "goal-babbling")
     p.add_argument("--lwlr-k", type=_positive_int, default=D["lwlr_k"],
                    help="LWLR neighbours (default 2 d_M + 1 = 53)")
-    p.add_argument("--inverse-maxiter", type=_positive_int, default=D["inverse_maxiter"],
-                   help=f"L-BFGS-B maxiter of the inverse model (default {D['inverse_maxiter']}, "
-                        "the original setup)")
-    p.add_argument("--inverse-ftol", type=_positive_float, default=D["inverse_ftol"],
-                   help=f"L-BFGS-B ftol (default {D['inverse_ftol']:g}, the original setup)")
-    p.add_argument("--inverse-gtol", type=_positive_float, default=D["inverse_gtol"],
-                   help=f"L-BFGS-B gtol (default {D['inverse_gtol']:g}, the original setup)")
+    _param(p, "--inverse-maxiter", _positive_int, "L-BFGS-B maxiter of the inverse model", ", the original setup")
+    _param(p, "--inverse-ftol", _positive_float, "L-BFGS-B ftol", ", the original setup")
+    _param(p, "--inverse-gtol", _positive_float, "L-BFGS-B gtol", ", the original setup")
     p.add_argument("--inverse-gradient", choices=GRADIENTS, default=D["inverse_gradient"],
                    help="gradient of the LWLR prediction: exact Jacobian, or finite differences as in "
                         "the original setup (default analytic; same reach, see benchmarks)")
@@ -105,11 +103,9 @@ def _exploration_args(p, reuse: bool):
         p.add_argument("--abandon", action="store_true",
                        help="stop reuse babbling for the rest of the run when fewer than a fraction of the "
                             "first reused commands were salient (off by default: the paper's algorithm)")
-        p.add_argument("--abandon-window", type=_positive_int, default=D["abandon_window"],
-                       help=f"reuse steps observed before deciding (default {D['abandon_window']})")
-        p.add_argument("--abandon-min-salient-fraction", type=_fraction, default=D["abandon_min_salient_fraction"],
-                       help="reuse is kept when at least this fraction of those steps was salient "
-                            f"(default {D['abandon_min_salient_fraction']})")
+        _param(p, "--abandon-window", _positive_int, "reuse steps observed before deciding")
+        _param(p, "--abandon-min-salient-fraction", _fraction,
+               "reuse is kept when at least this fraction of those steps was salient")
     p.add_argument("--out", required=True, metavar="RUN.parquet", help="run file to write")
     p.add_argument("--resume", action="store_true",
                    help="continue from the journal RUN.parquet.journal of a killed run")

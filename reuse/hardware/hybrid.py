@@ -26,7 +26,7 @@ from .journal import InteractionJournal
 from .motive import read_motive_csv
 from .. import arm, dmp
 from ..environment import Outcome, Recording
-from ..scene import replay
+from ..scene import run_marker_path
 from ..task import Task
 
 
@@ -155,7 +155,7 @@ class HybridEnvironment:
             log = self.driver.play(time_s, q)
             duration = float(time_s[-1] - time_s[0])
             path, raw = self.source.end(index, log, duration, self.rate_hz)
-            result = replay(path.time_s, path.marker_mm, self.task, prefilter=self.prefilter, record=True)
+            result = run_marker_path(path.time_s, path.marker_mm, self.task, prefilter=self.prefilter, record=True)
         except BaseException as exc:  # Ctrl-C, SIGTERM (driver.Terminated) and SIGHUP are interruptions
             status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "fault"
             arrays = dict(planned, **(_log_arrays(log) if log is not None else {}))

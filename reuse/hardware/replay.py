@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import RunFileError
 from ..runfiles import Step, make_metadata, read_run, read_steps, write_run
 from ..salience import salient
-from ..scene import replay
+from ..scene import run_marker_path
 from ..task import Task
 
 
@@ -31,7 +31,7 @@ def replay_steps(steps: list[Step], task: Task, prefilter: bool = True, source: 
                 or np.any(np.diff(time_s) <= 0):
             raise RunFileError(f"{source}: row {s.t} marker path is malformed (expected increasing "
                                f"marker_time_s and finite marker_x/y/z of the same length)")
-        result = replay(time_s, marker, task, prefilter=prefilter)
+        result = run_marker_path(time_s, marker, task, prefilter=prefilter)
         out.append(Step(t=s.t, strategy=s.strategy, command=s.command, effect=np.asarray(result.effect, float),
                         truncated=s.truncated, goal=s.goal, source_row=s.source_row, marker=s.marker))
     return out

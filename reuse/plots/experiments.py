@@ -136,15 +136,20 @@ def learner_curves(curves: pd.DataFrame, pairs, learners, style: Style = Style()
                                (REUSE, mine[mine["pair"] == pair])):
                 if not part.empty:
                     _band(ax, part, "error_mean", colours[cond], cond)
-            ax.set_title(f"{pair_title(pair)}, {learner}", fontsize="medium")
-            ax.set_xlabel(T_LABEL)
-            ax.set_ylabel(ERROR_LABEL if j == 0 else "")
-            ax.set_xlim(left=0)
-            ax.set_ylim(bottom=0)
-            ax.legend(loc="best", frameon=False, fontsize="small")
+            _error_axes(ax, f"{pair_title(pair)}, {learner}", ERROR_LABEL if j == 0 else "", fontsize="medium")
     fig.suptitle("Error of the target task with and without reuse, per learner (median, IQR)")
     fig.tight_layout()
     return fig
+
+
+def _error_axes(ax, title: str, ylabel: str, **title_kw) -> None:
+    """Title, labels, limits from zero and legend of an e(t) panel."""
+    ax.set_title(title, **title_kw)
+    ax.set_xlabel(T_LABEL)
+    ax.set_ylabel(ylabel)
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.legend(loc="best", frameon=False, fontsize="small")
 
 
 # -- abandoning reuse --------------------------------------------------------------------------
@@ -269,12 +274,7 @@ def abandon_curves(curves: pd.DataFrame, pairs, records: dict, style: Style = St
         if steps:
             ax.plot(steps, np.zeros(len(steps)), "|", color=colours[ABANDONING], ms=12, mew=1.5, clip_on=False,
                     label=f"reuse stopped ({len(steps)} / {len(stops)} runs)")
-        ax.set_title(pair_title(pair))
-        ax.set_xlabel(T_LABEL)
-        ax.set_ylabel(ERROR_LABEL)
-        ax.set_xlim(left=0)
-        ax.set_ylim(bottom=0)
-        ax.legend(loc="best", frameon=False, fontsize="small")
+        _error_axes(ax, pair_title(pair), ERROR_LABEL)
     fig.suptitle("Abandoning unproductive reuse (median, IQR)")
     fig.tight_layout()
     return fig

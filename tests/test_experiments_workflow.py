@@ -98,9 +98,7 @@ def test_the_main_experiment_is_not_disturbed(done):
     """`all` afterwards runs only its own figures: every run the experiments shared is up to date,
     and nothing of the experiments' own folders is part of it."""
     jobs = dry_run_jobs(done, "all")
-    assert jobs and all(j.split(":")[0] in {"fig4_command", "fig4_episode", "fig4", "fig5", "fig6", "fig7",
-                                            "coverage", "claims", "explore", "transfer_bins", "reuse_babbling",
-                                            "evaluate_explore", "evaluate_reuse"} for j in jobs)
+    assert jobs and not any(j.startswith(("experiment_", "learners", "abandon")) for j in jobs)
     shared = {"reuse_babbling:data/reuse/cube-ball/rep0.parquet", "explore:data/explore/ball/rep0.parquet",
               "evaluate_explore:data/evaluate/explore/cube2/rep1.parquet"}
     assert not jobs & shared

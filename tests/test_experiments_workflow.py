@@ -74,7 +74,7 @@ def test_abandon_rows_come_from_the_run_files(done):
         assert all(run.meta["params"]["abandon"] for run in runs)
         stops = [run.meta["reuse_abandoned_at"] for run in runs]
         assert rows[pair]["stop"]["stopped"] == sum(s is not None for s in stops)
-        wasted = [int(((run.columns["strategy"] == "reuse") & (run.columns["effects"][:, 2] < 0.5)).sum())
+        wasted = [int(((run.columns["strategy"] == "reuse") & ~is_salient(run.columns["effects"][:, 2])).sum())
                   for run in runs]
         assert rows[pair]["wasted_steps_abandoning reuse"] == pytest.approx(np.mean(wasted))
         plain = read_run(done / f"data/reuse/{label}/rep0.parquet")  # plain reuse: the main experiment's run

@@ -191,6 +191,19 @@ class Experiments:
             "tasks": {t: self.E.task_json[t] for t in tasks},
             "style": self.E.style_params() if styled else None, "extra": extra})
 
+    def inputs(self, exp) -> dict:
+        return self.learner_inputs() if exp == "learners" else self.abandon_inputs()
+
+    def results_params(self, exp) -> dict:
+        """Params of the `<exp>_results` rule: everything scripts/<exp>.py reads."""
+        labels = self.learner_labels() if exp == "learners" else self.abandon_labels()
+        own = (dict(learners=self.kinds, pairs=[p.arrow for p in self.pairs["learners"]]) if exp == "learners"
+               else dict(similar=[p.arrow for p in self.similar], dissimilar=[p.arrow for p in self.dissimilar],
+                         target_tasks={p.arrow: self.task_json(p.target) for p in self.pairs["abandon"]}))
+        return dict(**self.figure_params(exp), **own, reuse_labels=labels["reuse"], explore_labels=labels["explore"],
+                    window=self.E.plots["early_window"], repetitions=self.reps[exp],
+                    alpha=self.E.config[exp]["alpha"], n=self.E.n)
+
     def figure_params(self, exp, styled=True) -> dict:
         return dict(fig=exp, config_hash=self.config_hash(exp, styled), **self.E.figure_stage_params("curves"),
                     **(self.E.style_params() if styled else {}))

@@ -99,6 +99,13 @@ class Experiment:
     def reuse_seed(self, rep) -> int:
         return int(self.config["seeds"]["reuse"]) + int(rep)
 
+    def exploration_params(self) -> dict:
+        """The params EXPLORE and REUSE share, as the config writes them."""
+        c = self.config
+        return dict(n=self.n, k_boot=c["explore"]["k_boot"], p_goal=c["explore"]["p_goal"],
+                    p_random=c["explore"]["p_random"], grid_cells=c["grid"]["cells"],
+                    saliency_cells=c["grid"]["saliency_cells"])
+
     def algorithm_params(self) -> dict:
         """The algorithm's values as plain scalars (for figure provenance)."""
         c = self.config

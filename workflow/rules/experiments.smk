@@ -24,80 +24,41 @@ wildcard_constraints:
     xpair=_alternation(X.pair),
 
 
-rule experiment_explore:
+use rule explore as experiment_explore with:
     output:
         run=X.pattern("explore", "{xtask}"),
     log:
         L.log_of(X.pattern("explore", "{xtask}")),
-    conda:
-        "../envs/reuse.yaml"
     params:
         task=lambda w: X.task_json(w.xtask),
         seed=lambda w: X.explore_seed(w.rep),
-        n=E.n,
-        k_boot=config["explore"]["k_boot"],
-        p_goal=config["explore"]["p_goal"],
-        p_random=config["explore"]["p_random"],
-        grid_cells=config["grid"]["cells"],
-        saliency_cells=config["grid"]["saliency_cells"],
         learner=lambda w: X.learner_flags(w.learner),
-        stage_hash=E.stage_hash["explore"],
-    shell:
-        "python -m reuse explore --task {params.task:q} --seed {params.seed} --n {params.n}"
-        " --k-boot {params.k_boot} --p-goal {params.p_goal} --p-random {params.p_random}"
-        " --grid-cells {params.grid_cells} --saliency-cells {params.saliency_cells}"
-        " {params.learner} --out {output.run} > {log} 2>&1"
 
 
-rule experiment_transfer_bins:
+use rule transfer_bins as experiment_transfer_bins with:
     input:
         source=lambda w: X.explore(w.exp, w.learner, w.xtask, w.rep),
     output:
         bins=X.pattern("transfer", "{xtask}"),
     log:
         L.log_of(X.pattern("transfer", "{xtask}")),
-    conda:
-        "../envs/reuse.yaml"
-    params:
-        grid_cells=config["grid"]["cells"],
-        saliency_cells=config["grid"]["saliency_cells"],
-        stage_hash=E.stage_hash["transfer"],
-    shell:
-        "python -m reuse transfer --source {input.source} --grid-cells {params.grid_cells}"
-        " --saliency-cells {params.saliency_cells} --out {output.bins} > {log} 2>&1"
 
 
-rule experiment_reuse_babbling:
+use rule reuse_babbling as experiment_reuse_babbling with:
     input:
         bins=lambda w: X.transfer(w.exp, w.learner, X.pair[w.xpair].source, w.rep),
     output:
         run=X.pattern("{mode}", "{xpair}"),
     log:
         L.log_of(X.pattern("{mode}", "{xpair}")),
-    conda:
-        "../envs/reuse.yaml"
     params:
         task=lambda w: X.task_json(X.pair[w.xpair].target),
         seed=lambda w: X.reuse_seed(w.rep),
-        n=E.n,
-        k_boot=config["explore"]["k_boot"],
-        p_goal=config["explore"]["p_goal"],
-        p_random=config["explore"]["p_random"],
-        p_transfer=config["reuse"]["p_transfer"],
-        grid_cells=config["grid"]["cells"],
-        saliency_cells=config["grid"]["saliency_cells"],
         learner=lambda w: X.learner_flags(w.learner),
         abandon=lambda w: X.abandon_flags(w.mode),
-        stage_hash=E.stage_hash["reuse"],
-    shell:
-        "python -m reuse reuse --task {params.task:q} --bins {input.bins} --seed {params.seed}"
-        " --n {params.n} --k-boot {params.k_boot} --p-goal {params.p_goal}"
-        " --p-random {params.p_random} --p-transfer {params.p_transfer}"
-        " --grid-cells {params.grid_cells} --saliency-cells {params.saliency_cells}"
-        " {params.learner} {params.abandon} --out {output.run} > {log} 2>&1"
 
 
-rule experiment_evaluate:
+use rule evaluate_explore as experiment_evaluate with:
     input:
         run=lambda w: X.run(w.exp, w.learner, w.stage, w.name, w.rep),
     output:
@@ -106,13 +67,37 @@ rule experiment_evaluate:
         L.log_of(X.pattern("evaluate", "{stage}", "{name}")),
     wildcard_constraints:
         name=_alternation(list(E.sim_tasks) + list(X.pair)),
-    conda:
-        "../envs/reuse.yaml"
     params:
         task=lambda w: X.task_json(X.evaluated_task(w.stage, w.name)),
-        evaluation=E.evaluation,
-        stage_hash=E.stage_hash["evaluate"],
-    shell:
-        "python -m reuse evaluate --task {params.task:q} --run {input.run}"
-        " {params.evaluation}"
-        " --out {output.evaluation} > {log} 2>&1"
+
+
+# `<exp>_results`: the figure of e(t) with and without reuse, the claims table and the results
+# fragment of each experiment (scripts/<exp>.py), one rule body for both.
+_SUBCATEGORY = {"learners": "Learner comparison", "abandon": "Abandoning reuse"}
+for _exp in EXPERIMENTS:
+    _out = X.outputs(_exp)
+    _shown = dict(category="Experiments", subcategory=_SUBCATEGORY[_exp])
+
+    rule:
+        name:
+            f"{_exp}_results"
+        input:
+            **X.inputs(_exp),
+        output:
+            png=report(_out["figure"]["png"], caption=f"../report/{_exp}.rst", **_shown),
+            svg=_out["figure"]["svg"],
+            provenance=_out["figure"]["provenance.json"],
+            markdown=report(
+                _out["table"]["md"], caption=f"../report/{_exp}_claims.rst", **_shown
+            ),
+            json=_out["table"]["json"],
+            table_provenance=_out["table"]["provenance.json"],
+            fragment=_out["fragment"],
+        log:
+            L.log("plots", _exp),
+        conda:
+            "../envs/reuse.yaml"
+        params:
+            **X.results_params(_exp),
+        script:
+            f"../scripts/{_exp}.py"

@@ -10,14 +10,9 @@ rule explore:
     conda:
         "../envs/reuse.yaml"
     params:
+        **E.exploration_params(),
         task=lambda w: E.task_json[w.simtask],
         seed=lambda w: E.explore_seed(w.rep),
-        n=E.n,
-        k_boot=config["explore"]["k_boot"],
-        p_goal=config["explore"]["p_goal"],
-        p_random=config["explore"]["p_random"],
-        grid_cells=config["grid"]["cells"],
-        saliency_cells=config["grid"]["saliency_cells"],
         learner=E.learner,
         stage_hash=E.stage_hash["explore"],
     shell:

@@ -12,15 +12,10 @@ rule reuse_babbling:
     conda:
         "../envs/reuse.yaml"
     params:
+        **E.exploration_params(),
         task=lambda w: E.task_json[E.pair[w.pair].target],
         seed=lambda w: E.reuse_seed(w.rep),
-        n=E.n,
-        k_boot=config["explore"]["k_boot"],
-        p_goal=config["explore"]["p_goal"],
-        p_random=config["explore"]["p_random"],
         p_transfer=config["reuse"]["p_transfer"],
-        grid_cells=config["grid"]["cells"],
-        saliency_cells=config["grid"]["saliency_cells"],
         learner=E.learner,
         abandon=E.abandon,
         stage_hash=E.stage_hash["reuse"],

@@ -11,6 +11,12 @@ from .pairs import Pair
 from .params import Experiment, canonical_hash
 
 SWEPT = ("p_transfer", "k_boot", "grid")
+# a stage rule's param -> the Paramspace wildcard that holds it and its type
+POINT_PARAM = {"p_transfer": ("p_transfer", float), "k_boot": ("k_boot", int), "grid_cells": ("grid", int)}
+
+
+def _from_path(wildcard, cast):
+    return lambda w: cast(getattr(w, wildcard))
 
 
 class Sweep:
@@ -56,6 +62,14 @@ class Sweep:
     def bins_of(self, w) -> str:
         """The bins a sweep REUSE job reads: the source's at the same k_boot and grid."""
         return self.transfer(self.pair[w.pair].source, f"k_boot~{w.k_boot}/grid~{w.grid}", w.rep)
+
+    def target_task(self, w) -> str:
+        """The task JSON of a sweep REUSE job's target."""
+        return self.exp.task_json[self.pair[w.pair].target]
+
+    def point_params(self, *names) -> dict:
+        """Params (rule names: grid_cells, k_boot, p_transfer) read from the point's path wildcards."""
+        return {name: _from_path(*POINT_PARAM[name]) for name in names}
 
     def targets(self) -> list[str]:
         return self.exp.layout.sweep_targets()

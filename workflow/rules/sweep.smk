@@ -2,7 +2,12 @@
 # (p_transfer~0.5/k_boot~300/grid~20) with the swept values as params, then one summary figure
 # of the early-error advantage.
 
-_SWEPT = dict(k_boot=r"\d+", grid=r"\d+")
+
+# The swept values: path wildcards of the sweep rules only.
+wildcard_constraints:
+    k_boot=r"\d+",
+    grid=r"\d+",
+    p_transfer=r"[0-9.]+",
 
 
 use rule explore as sweep_explore with:
@@ -10,11 +15,8 @@ use rule explore as sweep_explore with:
         run=SWEEP.explore(),
     log:
         L.log_of(SWEEP.explore()),
-    wildcard_constraints:
-        **_SWEPT,
     params:
-        k_boot=lambda w: int(w.k_boot),
-        grid_cells=lambda w: int(w.grid),
+        **SWEEP.point_params("k_boot", "grid_cells"),
 
 
 use rule transfer_bins as sweep_transfer_bins with:
@@ -24,10 +26,8 @@ use rule transfer_bins as sweep_transfer_bins with:
         bins=SWEEP.transfer(),
     log:
         L.log_of(SWEEP.transfer()),
-    wildcard_constraints:
-        **_SWEPT,
     params:
-        grid_cells=lambda w: int(w.grid),
+        **SWEEP.point_params("grid_cells"),
 
 
 use rule reuse_babbling as sweep_reuse_babbling with:
@@ -38,14 +38,10 @@ use rule reuse_babbling as sweep_reuse_babbling with:
     log:
         L.log_of(SWEEP.reuse()),
     wildcard_constraints:
-        **_SWEPT,
         pair=_alternation(SWEEP.pairs),
-        p_transfer=r"[0-9.]+",
     params:
-        task=lambda w: E.task_json[SWEEP.pair[w.pair].target],
-        k_boot=lambda w: int(w.k_boot),
-        p_transfer=lambda w: float(w.p_transfer),
-        grid_cells=lambda w: int(w.grid),
+        **SWEEP.point_params("k_boot", "p_transfer", "grid_cells"),
+        task=SWEEP.target_task,
 
 
 use rule evaluate_explore as sweep_evaluate_explore with:
@@ -55,8 +51,6 @@ use rule evaluate_explore as sweep_evaluate_explore with:
         evaluation=SWEEP.evaluate_explore(),
     log:
         L.log_of(SWEEP.evaluate_explore()),
-    wildcard_constraints:
-        **_SWEPT,
     params:
         task=lambda w: E.task_json[w.simtask],
 
@@ -69,11 +63,9 @@ use rule evaluate_explore as sweep_evaluate_reuse with:
     log:
         L.log_of(SWEEP.evaluate_reuse()),
     wildcard_constraints:
-        **_SWEPT,
         pair=_alternation(SWEEP.pairs),
-        p_transfer=r"[0-9.]+",
     params:
-        task=lambda w: E.task_json[SWEEP.pair[w.pair].target],
+        task=SWEEP.target_task,
 
 
 rule sweep_summary:

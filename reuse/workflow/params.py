@@ -124,6 +124,12 @@ class Experiment:
             "abandon": self.abandon,
         }
 
+    def figure_outputs(self, report, name, caption, subcategory) -> dict:
+        """One figure's outputs: the PNG (flagged by Snakemake's `report` for the report), SVG, sidecar."""
+        return dict(png=report(self.layout.plot(name, "png"), caption=f"../report/{caption}.rst", category="Figures",
+                               subcategory=subcategory),
+                    svg=self.layout.plot(name, "svg"), provenance=self.layout.plot(name, "provenance.json"))
+
     def style_params(self) -> dict:
         return {k: self.plots[k] for k in STYLE_KEYS}
 

@@ -41,14 +41,9 @@ rule fig4:
         command=L.fig4_file("command.json"),
         effect=L.fig4_file("effect.json"),
     output:
-        png=report(
-            L.plot("fig4_reused_command", "png"),
-            caption="../report/fig4.rst",
-            category="Figures",
-            subcategory="Fig. 4 reused command",
+        **E.figure_outputs(
+            report, "fig4_reused_command", "fig4", "Fig. 4 reused command"
         ),
-        svg=L.plot("fig4_reused_command", "svg"),
-        provenance=L.plot("fig4_reused_command", "provenance.json"),
     log:
         L.log("plots", "fig4"),
     conda:
@@ -63,14 +58,9 @@ rule fig5:
     input:
         **E.curve_inputs(E.pairs),
     output:
-        png=report(
-            L.plot("fig5_error", "png"),
-            caption="../report/fig5.rst",
-            category="Figures",
-            subcategory="Fig. 5 error with and without reuse",
+        **E.figure_outputs(
+            report, "fig5_error", "fig5", "Fig. 5 error with and without reuse"
         ),
-        svg=L.plot("fig5_error", "svg"),
-        provenance=L.plot("fig5_error", "provenance.json"),
     log:
         L.log("plots", "fig5"),
     conda:
@@ -86,14 +76,7 @@ rule fig5:
 
 use rule fig5 as coverage with:
     output:
-        png=report(
-            L.plot("coverage", "png"),
-            caption="../report/coverage.rst",
-            category="Figures",
-            subcategory="Coverage",
-        ),
-        svg=L.plot("coverage", "svg"),
-        provenance=L.plot("coverage", "provenance.json"),
+        **E.figure_outputs(report, "coverage", "coverage", "Coverage"),
     log:
         L.log("plots", "coverage"),
     params:
@@ -104,14 +87,7 @@ use rule fig5 as fig6 with:
     input:
         **E.curve_inputs([E.fig_ref("fig6")[0]]),
     output:
-        png=report(
-            L.plot("fig6_robustness", "png"),
-            caption="../report/fig6.rst",
-            category="Figures",
-            subcategory="Fig. 6 dissimilar task",
-        ),
-        svg=L.plot("fig6_robustness", "svg"),
-        provenance=L.plot("fig6_robustness", "provenance.json"),
+        **E.figure_outputs(report, "fig6_robustness", "fig6", "Fig. 6 dissimilar task"),
     log:
         L.log("plots", "fig6"),
     params:
@@ -126,14 +102,7 @@ rule fig7:
     input:
         **E.fig7_runs(),
     output:
-        png=report(
-            L.plot("fig7_end_positions", "png"),
-            caption="../report/fig7.rst",
-            category="Figures",
-            subcategory="Fig. 7 end positions",
-        ),
-        svg=L.plot("fig7_end_positions", "svg"),
-        provenance=L.plot("fig7_end_positions", "provenance.json"),
+        **E.figure_outputs(report, "fig7_end_positions", "fig7", "Fig. 7 end positions"),
     log:
         L.log("plots", "fig7"),
     conda:

@@ -9,3 +9,31 @@ C7: >
   (`reuse explore --task cube --seed R`). Without a lean in the source, the reused commands
   cannot pull the ball's effects toward one side, and the difference of the two energy distances
   changes sign from one repetition to the next (seeds 0-2: -0.04, +0.04, -0.04).
+C3 cube → ball: &c3ball >
+  The head start never closes on the ball. During K_boot the reused commands touch the target
+  (98-99 % of reuse steps) where motor babbling touches about 5 %, so at t = 400 a reuse run holds
+  about 250 salient effects against about 80 without reuse. After K_boot goal babbling touches in
+  more than 93 % of its steps in both conditions, so both gain salient effects at the same rate
+  and the gap of about 200 stays: at t = 1000, 816 against 618 salient effects and 62 600
+  against 53 900 mm² of coverage (medians of 10 repetitions; count rows with saliency 1 in the
+  run files and read coverage_mm2 in the evaluation files). The paper's ball runs were single
+  hardware runs of 700 interactions, whose goal babbling did not reach this contact rate early.
+C3 ball → ball: *c3ball
+C3 ball → cube: >
+  With the ball as source, the reused commands move the cube less far than the ball, so the
+  cube target's head start in coverage is small (51 600 against 48 250 mm² at t = 1000, medians
+  of 10 repetitions, coverage_mm2 of the evaluation files) and EXPLORE catches up: the advantage
+  is significant over [400, 700] but not over the last 100 interactions. With the cube as its own
+  source (cube → cube) the head start is 69 600 against 48 250 mm² and the advantage holds to the
+  end.
+C3 cube45 → ball45: &c3ball45 >
+  As with the 25 mm ball: the reused commands touch the target in nearly every K_boot step, so
+  at t = 400 a reuse run holds about 250 salient effects against about 100 without reuse, and
+  goal babbling then adds salient effects at the same rate in both conditions (over 93 % contact),
+  so the lead remains at t = 700: 536 against 376 salient effects (medians of 10 repetitions;
+  rows with saliency 1 in the run files). The paper's Fig. 5 shows one hardware run per pair.
+C3 ball45 → ball45: *c3ball45
+C5 ball45: >
+  The paper's 3 % is for the simulated 25 mm ball (section VI-B2); the 45 mm ball is a target
+  1.8 times wider, so random commands hit it more often: 10.6 % here against 4.7 % for the 25 mm
+  ball of the default config (motor rows with saliency 1 over all motor rows of the EXPLORE runs).

@@ -62,6 +62,10 @@ def test_recorded_runs_feed_transfer_evaluation_and_plots(tmp_path):
         "plots": {"fig4": {"source": "ball", "target": "cube", "repetition": 0},
                   "fig6": {"source": "ball", "target": "cube"},
                   "fig7": {"source": "ball", "target": "cube", "repetition": 0}},
+        # the learners and abandon experiments run their own explorations, so they name sim tasks
+        "learners": {"pairs": [{"source": "cube", "target": "cube2"}]},
+        "abandon": {"similar": [{"source": "cube", "target": "cube"}],
+                    "dissimilar": [{"source": "cube", "target": "cube2"}]},
     })
     jobs = dry_run_jobs(wd)
     assert "explore:data/explore/cube/rep0.parquet" in jobs

@@ -100,4 +100,4 @@ for _exp in EXPERIMENTS:
         params:
             **X.results_params(_exp),
         script:
-            f"../scripts/{_exp}.py"
+            "../scripts/experiment_results.py"

@@ -50,7 +50,7 @@ def test_a_displacement_outside_the_arena(run_file, capsys):
 
 
 def test_an_object_pushed_through_a_wall_is_kept():
-    """A pinned cube2 can be pushed through the 20 mm wall (seen at dy = -116 mm in a full run): the
+    """A pinned cube2 can be pushed through the 20 mm wall (seen at dy = -116 mm in the full default run: 30 of 80 000 interactions, all cube2): the
     limit refuses corrupt values, not what the simulation produced."""
     box = np.asarray(load_tasks()["cube2"].displacement_bounds)
     assert box[1, 0] < -116.3 < box[1, 1] and box[0, 1] < 1e9

@@ -32,8 +32,8 @@ def fragment_of(files, fragment="results") -> str:
 
 
 def register(sub):
-    from ..plots.results import INTRO
-
+    # Nothing from reuse.plots here: every stage's process builds this parser, and the plotting
+    # stack (matplotlib, pandas, scipy.stats) costs about 1.7 s to import.
     default = "; ".join(f"{n}: {' + '.join(files)}" for n, files, _ in SECTIONS)
     p = sub.add_parser(
         "results", help="assemble docs/results.md from the workflow's results fragments",
@@ -43,14 +43,14 @@ def register(sub):
     p.add_argument("sections", nargs="*", type=_section, metavar="NAME=FRAGMENT",
                    help="sections in order (default: the default and hardware-analogue configs)")
     p.add_argument("--out", required=True, help="the page to write, e.g. docs/results.md")
-    p.add_argument("--intro", default=INTRO, help=f"hand-written text after the title (default {INTRO})")
+    p.add_argument("--intro", help="hand-written text after the title (default: reuse.plots.results.INTRO, the page's introduction)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from ..plots.results import assemble
+    from ..plots.results import INTRO, assemble
 
     sections = args.sections or [(name, fragment_of(files, fragment)) for name, files, fragment in SECTIONS]
-    assemble(sections, args.out, intro=args.intro)
+    assemble(sections, args.out, intro=args.intro or INTRO)
     print(f"written {args.out}")
     return 0

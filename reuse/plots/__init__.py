@@ -1,17 +1,29 @@
 """Figures of the paper's experiments, as importable functions over tidy pandas frames.
 
 The workflow's adapters (workflow/scripts/) only turn the snakemake object into calls of these.
+The names load on first use: the Snakefile reads constants of `reuse.plots.results` at every
+parse, and the plotting stack (matplotlib, pandas, scipy.stats) takes seconds to import.
 """
 
-from .claims import claims_markdown, measure_claims
-from .data import (curves_for_pair, early_error, effects_frame, energy_distance, evaluation_frame, pair_name,
-                   pair_title, strategy_counts, sweep_advantage, window_error)
-from .figures import coverage_curves, end_positions, error_curves, reused_command, robustness, sweep_summary
-from .style import Style, save_figure
+import importlib
 
-__all__ = [
-    "Style", "save_figure", "evaluation_frame", "effects_frame", "curves_for_pair", "early_error",
-    "strategy_counts", "sweep_advantage", "window_error", "energy_distance", "pair_name", "pair_title",
-    "error_curves", "coverage_curves", "robustness",
-    "end_positions", "reused_command", "sweep_summary", "measure_claims", "claims_markdown",
-]
+_HOME = {
+    "claims": ("claims_markdown", "measure_claims"),
+    "data": ("curves_for_pair", "early_error", "effects_frame", "energy_distance", "evaluation_frame",
+             "pair_name", "pair_title", "strategy_counts", "sweep_advantage", "window_error"),
+    "figures": ("coverage_curves", "end_positions", "error_curves", "reused_command", "robustness",
+                "sweep_summary"),
+    "style": ("Style", "save_figure"),
+}
+_MODULE_OF = {name: module for module, names in _HOME.items() for name in names}
+__all__ = sorted(_MODULE_OF)
+
+
+def __getattr__(name):
+    if name not in _MODULE_OF:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{_MODULE_OF[name]}"), name)
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

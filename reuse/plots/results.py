@@ -18,7 +18,6 @@ from pathlib import Path
 import yaml
 
 from ..errors import ReuseError
-from .claims import claims_markdown
 
 FIGURES = (
     ("fig5_error", "Fig. 5 analogue: error of the target task with and without reuse (median, IQR)"),
@@ -63,6 +62,8 @@ def reason_for(row: dict, reasons: dict) -> str | None:
 def results_fragment(claims: dict, reasons: dict, figures=FIGURES) -> str:
     """One config's section: what was run, the claims table, the rows that fail with the reason
     found, and the figures (linked relative to the fragment's folder)."""
+    from .claims import claims_markdown  # the plotting stack, only where a fragment is rendered
+
     s = claims["setup"]
     pairs = ", ".join(p.replace("->", " \u2192 ") for p in s["pairs"])
     lines = [f"n = {s['n']} interactions per run, {s.get('repetitions', '?')} repetitions; pairs {pairs}.", ""]

@@ -7,3 +7,7 @@ cores: 2
 rerun-incomplete: true
 printshellcmds: false
 show-failed-logs: true
+# Greedy job selection: with two cores and no other resources there is nothing for the ILP
+# scheduler to optimise, and it starts a CBC solver at every scheduling round (about a fifth of
+# the full run's CPU went to the scheduler with it).
+scheduler: greedy

@@ -31,6 +31,34 @@ DIGEST_KEY = b"reuse.sha256"
 log = logging.getLogger(__name__)
 
 
+class _WithheldPandas:
+    """An import hook that makes `import pandas` fail (see `forgo_pandas`)."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name == "pandas" or name.startswith("pandas."):
+            raise ImportError("pandas withheld from pyarrow's first probe")
+        return None
+
+
+def forgo_pandas() -> None:
+    """Let pyarrow find no pandas on its first use in this process.
+
+    On first use pyarrow imports pandas, only to recognise pandas inputs; that costs about
+    0.3 s, a large share of a short stage's process, and the stages pass only numpy arrays and
+    pyarrow types. The bytes written are the same. A later call that needs pandas
+    (`to_pandas`, `from_pandas`) imports it then; `pa.table(frame)` would not recognise a frame."""
+    import sys
+
+    if "pandas" in sys.modules:
+        return
+    hook = _WithheldPandas()
+    sys.meta_path.insert(0, hook)
+    try:
+        pa.array([0.0])  # pyarrow's probe for pandas runs once per process
+    finally:
+        sys.meta_path.remove(hook)
+
+
 def _digest(raw: bytes, columns: bytes) -> bytes:
     return hashlib.sha256(raw + b"\n" + columns).hexdigest().encode()
 

@@ -198,7 +198,9 @@ def _params(args, reuse: bool) -> ExplorationParams:
 @guarded()
 def run_explore(args) -> int:
     from ..exploration.stages import explore_to_file
+    from ..parquetio import forgo_pandas
 
+    forgo_pandas()
     _setup_logging()
     task = _task(args)
     params = _params(args, reuse=False)
@@ -210,7 +212,9 @@ def run_explore(args) -> int:
 @guarded("--bins")
 def run_reuse(args) -> int:
     from ..exploration.stages import reuse_to_file
+    from ..parquetio import forgo_pandas
 
+    forgo_pandas()
     _setup_logging()
     task = _task(args)
     params = _params(args, reuse=True)
@@ -222,7 +226,9 @@ def run_reuse(args) -> int:
 @guarded("--source")
 def run_transfer(args) -> int:
     from ..exploration.stages import transfer_to_file
+    from ..parquetio import forgo_pandas
 
+    forgo_pandas()
     transfer_to_file(args.source, args.out, args.grid_cells, args.saliency_cells)
     return 0
 
@@ -230,7 +236,9 @@ def run_transfer(args) -> int:
 @guarded("--run")
 def run_evaluate(args) -> int:
     from ..exploration.stages import evaluate_to_file
+    from ..parquetio import forgo_pandas
 
+    forgo_pandas()
     evaluate_to_file(_task(args), args.run, args.out, n_goals=args.n_goals, test_seed=args.test_seed,
                      coverage_radius_mm=args.coverage_radius_mm, reexecute=args.reexecute,
                      inputs=_task_inputs(args))

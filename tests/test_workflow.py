@@ -8,11 +8,11 @@ import shutil
 import subprocess
 import sys
 import time
-from types import SimpleNamespace
 
 import pytest
 import yaml
 
+from reuse.workflow import config as wfconfig
 from reuse.workflow.params import Experiment
 from tests.workflow_support import REPO, dry_run_jobs, make_workdir, snakemake
 
@@ -153,22 +153,20 @@ def test_code_change_reruns_that_stage_and_what_follows(tiny, tmp_path):
                     | {FIG["fig5"], FIG["fig6"], FIG["coverage"], FIG["claims"], FIG["results"]})
 
 
-_SHARED_CONFIG = SimpleNamespace(n=1, config={"explore": {"k_boot": 0, "p_goal": 0.0, "p_random": 0.0},
-                                              "grid": {"cells": 1, "saliency_cells": 1}})
-
-
 def test_params_are_plain_python_values(tiny):
     """Snakemake compares params by repr and silently drops what it cannot represent (a numpy
     integer, a function): every stored param must be a plain literal, and none may be missing."""
     meta = tiny / ".snakemake/metadata"
+    cfg, _ = wfconfig.load([tiny / wfconfig.MAIN_CONFIG])
+    shared = len(Experiment(cfg, REPO).exploration_params())  # the values EXPLORE and REUSE share
     declared = {}
     for smk in ("explore", "transfer", "reuse", "evaluate"):
         text = (REPO / f"workflow/rules/{smk}.smk").read_text()
         for rule, block in re.findall(r"^rule (\w+):\n(.*?)(?=^rule |\Z)", text, re.S | re.M):
             params = re.search(r"    params:\n((?:        .*\n)+)", block).group(1)
             declared[rule] = len(re.findall(r"^        \w+=", params, re.M))
-            if "**E.exploration_params()" in params:  # the six values EXPLORE and REUSE share
-                declared[rule] += len(Experiment.exploration_params(_SHARED_CONFIG))
+            if "**E.exploration_params()" in params:
+                declared[rule] += shared
     seen = set()
     for record in meta.iterdir():
         data = json.loads(record.read_text())

@@ -14,15 +14,7 @@ from scipy.spatial.distance import cdist
 
 from ..runfiles import read_evaluation, read_run
 from ..salience import salient as is_salient
-
-
-def pair_name(source: str, target: str) -> str:
-    return f"{source}->{target}"
-
-
-def pair_title(pair: str) -> str:
-    source, target = pair.split("->")
-    return f"{source} \u2192 {target}"
+from ..workflow.pairs import pair_name, pair_title  # noqa: F401  (the plots' names for pairs)
 
 
 def evaluation_frame(entries) -> pd.DataFrame:

@@ -4,7 +4,14 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from ..plots.data import pair_name, pair_title
+
+def pair_name(source: str, target: str) -> str:
+    return f"{source}->{target}"
+
+
+def pair_title(pair: str) -> str:
+    source, target = pair.split("->")
+    return f"{source} \u2192 {target}"
 
 
 class Pair(NamedTuple):

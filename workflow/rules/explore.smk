@@ -2,11 +2,15 @@
 # tasks have no job here: their recorded run files are inputs (Layout.explore_run).
 
 
+# Priority (also of TRANSFER and REUSE): the runs are the long jobs and start the chains
+# explore -> transfer -> reuse, so they go first and the short evaluations and figures fill in
+# and come last; by default Snakemake prefers jobs with large inputs, which put explorations last.
 rule explore:
     output:
         run=L.explore("{simtask}", "{rep}"),
     log:
         L.log_of(L.explore("{simtask}", "{rep}")),
+    priority: 2
     conda:
         "../envs/reuse.yaml"
     params:

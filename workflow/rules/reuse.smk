@@ -9,6 +9,7 @@ rule reuse_babbling:
         run=L.reuse("{pair}", "{rep}"),
     log:
         L.log_of(L.reuse("{pair}", "{rep}")),
+    priority: 1
     conda:
         "../envs/reuse.yaml"
     params:

@@ -8,6 +8,7 @@ rule transfer_bins:
         bins=L.transfer("{task}", "{rep}"),
     log:
         L.log_of(L.transfer("{task}", "{rep}")),
+    priority: 2
     conda:
         "../envs/reuse.yaml"
     params:

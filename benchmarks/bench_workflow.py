@@ -208,9 +208,12 @@ def export_tree(rev: str, into: Path, paths=()) -> Path:
 def baseline_explore(wd: Path, n: int) -> float:
     wd.mkdir(parents=True, exist_ok=True)
     env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
-    elapsed, _ = run([sys.executable, "-m", "reuse", "explore", "--task", "cube", "--seed", "0", "--n", str(n),
-                      "--k-boot", str(min(300, n // 3)), "--out", str(wd / "baseline.parquet")], wd, env=env)
-    return elapsed
+    def explore(steps, out):
+        return run([sys.executable, "-m", "reuse", "explore", "--task", "cube", "--seed", "0", "--n", str(steps),
+                    "--k-boot", str(min(300, steps // 3)), "--out", str(wd / out)], wd, env=env)[0]
+
+    explore(3, "warm-up.parquet")  # a fresh tree compiles the numba kernels once: not part of a run
+    return explore(n, "baseline.parquet")
 
 
 def _ratio(a, b):

@@ -2,30 +2,33 @@
 # (only while it fails). Key: a claim id ("C6") or an id and its subject as in the claims table
 # ("C3 cube → ball"). Say what was measured to find the cause, and how to measure it again.
 C7: >
-  The simulated cube gives reuse no side to copy. In the paper's Fig. 7 the cube's effects lean
-  to the left; here the directions of the cube's salient effects are spread almost evenly: their
-  mean resultant length (the row's "side bias": 0 no preferred direction, 1 all one way) was
-  0.03 to 0.16 in EXPLORE runs of seeds 0-2 with the default learner
-  (`reuse explore --task cube --seed R`). Without a lean in the source, the reused commands
-  cannot pull the ball's effects toward one side, and the difference of the two energy distances
-  changes sign from one repetition to the next (seeds 0-2: -0.04, +0.04, -0.04).
+  The simulated cube gives reuse little side to copy. In the paper's Fig. 7 the cube's effects
+  lean to the left; here the directions of the cube's salient effects are spread nearly evenly:
+  their mean resultant length (the row's "side bias": 0 no preferred direction, 1 all one way)
+  has a median of 0.15 over the 10 EXPLORE runs of the cube. Without a clear lean in the source,
+  the reused commands cannot pull the ball's effects toward one side, and the difference of the
+  two energy distances (with minus without reuse) changes sign from one repetition to the next:
+  negative in 5 of 10 (claims.json, `values.differences` of the C7 row).
 C3 cube → ball: &c3ball >
   The head start never closes on the ball. During K_boot the reused commands touch the target
   (98-99 % of reuse steps) where motor babbling touches about 5 %, so at t = 400 a reuse run holds
   about 250 salient effects against about 80 without reuse. After K_boot goal babbling touches in
   more than 93 % of its steps in both conditions, so both gain salient effects at the same rate
-  and the gap of about 200 stays: at t = 1000, 816 against 618 salient effects and 62 600
-  against 53 900 mm² of coverage (medians of 10 repetitions; count rows with saliency 1 in the
-  run files and read coverage_mm2 in the evaluation files). The paper's ball runs were single
-  hardware runs of 700 interactions, whose goal babbling did not reach this contact rate early.
+  and the gap of about 200 stays: at t = 1000, 822 against 612 salient effects and 57 200
+  against 49 700 mm² of coverage (cube → ball, medians of 10 repetitions; count rows with
+  saliency 1 in the run files and read coverage_mm2 in the evaluation files). The paper's ball
+  runs were single hardware runs of 700 interactions, whose goal babbling did not reach this
+  contact rate early.
 C3 ball → ball: *c3ball
 C3 ball → cube: >
-  With the ball as source, the reused commands move the cube less far than the ball, so the
-  cube target's head start in coverage is small (51 600 against 48 250 mm² at t = 1000, medians
-  of 10 repetitions, coverage_mm2 of the evaluation files) and EXPLORE catches up: the advantage
-  is significant over [400, 700] but not over the last 100 interactions. With the cube as its own
-  source (cube → cube) the head start is 69 600 against 48 250 mm² and the advantage holds to the
-  end.
+  With the ball as source, the reused commands touch the cube as often as the cube's own do
+  (815 against 826 salient effects at t = 1000 for ball → cube and cube → cube) but move it
+  less far, so the cube target's head start in coverage is small (36 990 against 31 170 mm² at
+  t = 700) and EXPLORE catches up: 45 030 against 50 100 mm² at t = 1000 (medians of 10
+  repetitions, coverage_mm2 of the evaluation files). The advantage is then not significant
+  over [400, 700] (p = 0.06) nor over the last 100 interactions. With the cube as its own source
+  (cube → cube) the head start is 63 680 against 31 170 mm² at t = 700 and the advantage holds
+  to the end.
 C3 cube45 → ball45: &c3ball45 >
   As with the 25 mm ball: the reused commands touch the target in nearly every K_boot step, so
   at t = 400 a reuse run holds about 250 salient effects against about 100 without reuse, and

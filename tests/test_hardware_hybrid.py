@@ -328,6 +328,12 @@ def bus_torques(port):
         sdk_port.LATENCY_TIMER = old
 
 
+def _ctrl_c_enabled():
+    """A child's Ctrl-C as at a terminal: a suite started in the background (`cmd &` in a
+    script, nohup) inherits an ignored SIGINT, and Python then leaves it ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.slow
 def test_explore_cli_on_the_emulated_bus_interrupted_and_resumed(tmp_path):
     """`reuse emulate-bus` in one process, `reuse explore --backend hardware --port` in another.
@@ -338,7 +344,8 @@ def test_explore_cli_on_the_emulated_bus_interrupted_and_resumed(tmp_path):
     try:
         port = bus.stdout.readline().strip()
         cmd, out, journal = explore_command(port, tmp_path)
-        first = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        first = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                 preexec_fn=_ctrl_c_enabled)
         deadline = time.monotonic() + 120
         while not list(journal.glob(f"{PREFIX}*.npz")):
             assert first.poll() is None and time.monotonic() < deadline

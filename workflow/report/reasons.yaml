@@ -5,10 +5,11 @@ C7: >
   The simulated cube gives reuse little side to copy. In the paper's Fig. 7 the cube's effects
   lean to the left; here the directions of the cube's salient effects are spread nearly evenly:
   their mean resultant length (the row's "side bias": 0 no preferred direction, 1 all one way)
-  has a median of 0.15 over the 10 EXPLORE runs of the cube. Without a clear lean in the source,
-  the reused commands cannot pull the ball's effects toward one side, and the difference of the
-  two energy distances (with minus without reuse) changes sign from one repetition to the next:
-  negative in 5 of 10 (claims.json, `values.differences` of the C7 row).
+  has a median of 0.15 over the 10 EXPLORE runs of the cube (0.08 for cube45). Without a clear
+  lean in the source, the reused commands cannot pull the ball's effects toward one side, and
+  the difference of the two energy distances (with minus without reuse) changes sign from one
+  repetition to the next: negative in 5 of 10 for cube → ball (claims.json, `values.differences`
+  of the C7 row).
 C3 cube → ball: &c3ball >
   The head start never closes on the ball. During K_boot the reused commands touch the target
   (98-99 % of reuse steps) where motor babbling touches about 5 %, so at t = 400 a reuse run holds
@@ -31,10 +32,11 @@ C3 ball → cube: >
   to the end.
 C3 cube45 → ball45: &c3ball45 >
   As with the 25 mm ball: the reused commands touch the target in nearly every K_boot step, so
-  at t = 400 a reuse run holds about 250 salient effects against about 100 without reuse, and
+  at t = 400 a reuse run holds about 255 salient effects against about 110 without reuse, and
   goal babbling then adds salient effects at the same rate in both conditions (over 93 % contact),
-  so the lead remains at t = 700: 536 against 376 salient effects (medians of 10 repetitions;
-  rows with saliency 1 in the run files). The paper's Fig. 5 shows one hardware run per pair.
+  so the lead remains at t = 700: 538 against 375 salient effects and 50 800 against 43 800 mm² of
+  coverage (cube45 → ball45, medians of 10 repetitions; rows with saliency 1 in the run files,
+  coverage_mm2 in the evaluation files). The paper's Fig. 5 shows one hardware run per pair.
 C3 ball45 → ball45: *c3ball45
 C5 ball45: >
   The paper's 3 % is for the simulated 25 mm ball (section VI-B2); the 45 mm ball is a target

@@ -87,11 +87,19 @@ def explore_command(port, tmp_path):
     return cmd, out, out.with_name(out.name + ".hardware")  # where the explore CLI journals
 
 
+def _stop_signals_default():
+    """A child's stop signals as at a terminal: a suite started in the background inherits an
+    ignored SIGINT (`cmd &` in a script) or SIGHUP (nohup), and the run would then ignore it too."""
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_DFL)
+
+
 def explore_on(emu, tmp_path):
     """The explore CLI in a subprocess on an emulator of this process, returned once the arm is
     under torque on its first trajectory: (process, journal folder)."""
     cmd, _, journal = explore_command(emu.port, tmp_path)
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_stop_signals_default)
     deadline = time.monotonic() + 120
     while not all(torques(emu)):
         assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read() if proc.poll() else ""
@@ -328,12 +336,6 @@ def bus_torques(port):
         sdk_port.LATENCY_TIMER = old
 
 
-def _ctrl_c_enabled():
-    """A child's Ctrl-C as at a terminal: a suite started in the background (`cmd &` in a
-    script, nohup) inherits an ignored SIGINT, and Python then leaves it ignored."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 @pytest.mark.slow
 def test_explore_cli_on_the_emulated_bus_interrupted_and_resumed(tmp_path):
     """`reuse emulate-bus` in one process, `reuse explore --backend hardware --port` in another.
@@ -345,7 +347,7 @@ def test_explore_cli_on_the_emulated_bus_interrupted_and_resumed(tmp_path):
         port = bus.stdout.readline().strip()
         cmd, out, journal = explore_command(port, tmp_path)
         first = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                                 preexec_fn=_ctrl_c_enabled)
+                                 preexec_fn=_stop_signals_default)
         deadline = time.monotonic() + 120
         while not list(journal.glob(f"{PREFIX}*.npz")):
             assert first.poll() is None and time.monotonic() < deadline

@@ -1,0 +1,62 @@
+"""The lean L-BFGS-B driver returns what scipy.optimize.minimize returns, bit for bit."""
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from reuse import dmp
+from reuse.learning import lbfgsb
+from reuse.learning.inverse import LBFGSBInverse, nearest_effect_index
+from reuse.learning.lwlr import LWLRForwardModel
+
+
+def jumpy_model(rng, n=600):
+    """Effects with no smooth structure, as on the push scene: the LWLR surface jumps wherever
+    the neighbour set changes, so line searches fail and every stopping rule is exercised."""
+    b = dmp.motor_bounds()
+    X = rng.uniform(b[:, 0], b[:, 1], size=(n, 26))
+    salient = rng.random(n) < 0.4
+    Y = np.column_stack([rng.normal(0, 40, n) * salient, rng.normal(0, 40, n) * salient, salient])
+    return LWLRForwardModel(b).fit(X, Y)
+
+
+@pytest.mark.parametrize("objective", ["squared", "norm"])
+@pytest.mark.parametrize("maxiter", [500, 3])
+def test_same_iterates_as_scipy_minimize(rng, objective, maxiter):
+    model = jumpy_model(rng)
+    inv = LBFGSBInverse(model, objective=objective, maxiter=maxiter)
+    statuses = set()
+    for goal in np.column_stack([rng.uniform(-80, 80, (25, 2)), rng.random(25) < 0.7]):
+        fg = inv._objective(goal)
+        start = model.X_normalised[nearest_effect_index(model.Y, goal)].copy()
+        ref = minimize(fg, start, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * model.dim,
+                       options={"maxiter": maxiter, "ftol": inv.ftol, "gtol": inv.gtol, "maxls": inv.maxls})
+        got = lbfgsb.minimize_box(fg, start, 0.0, 1.0, maxiter, inv.ftol, inv.gtol, inv.maxls)
+        assert got.x.tobytes() == ref.x.tobytes()
+        assert got.fun == ref.fun and got.nit == ref.nit and got.status == ref.status
+        statuses.add(got.status)
+    assert 2 in statuses  # line searches that fail across a jump end the search
+    assert (1 in statuses) == (maxiter == 3)  # the iteration cap
+
+
+def test_the_inverse_uses_the_driver_and_keeps_its_result(rng):
+    model = jumpy_model(rng)
+    inv = LBFGSBInverse(model)
+    x = inv.infer(np.array([20.0, -10.0, 1.0]))
+    assert isinstance(inv.last_result, lbfgsb.Result) and inv.last_result.nfev >= 1
+    assert np.all(x >= model.bounds[:, 0]) and np.all(x <= model.bounds[:, 1])
+
+
+def test_same_result_when_it_converges(rng):
+    from tests.test_inverse import smooth_model
+
+    model = smooth_model(rng)
+    inv = LBFGSBInverse(model)
+    for goal in ([10.0, 5.0, 1.0], [-30.0, 12.0, 1.0], [35.0, -15.0, 1.0]):
+        goal = np.array(goal)
+        fg = inv._objective(goal)
+        start = model.X_normalised[nearest_effect_index(model.Y, goal)].copy()
+        ref = minimize(fg, start, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * model.dim,
+                       options={"maxiter": inv.maxiter, "ftol": inv.ftol, "gtol": inv.gtol, "maxls": inv.maxls})
+        got = lbfgsb.minimize_box(fg, start, 0.0, 1.0, inv.maxiter, inv.ftol, inv.gtol, inv.maxls)
+        assert got.x.tobytes() == ref.x.tobytes() and got.status == ref.status == 0

@@ -13,9 +13,10 @@
   theorem), at the same ticks.
 
 Both are incremental over the ticks and give the values of a computation from scratch at every
-tick bit for bit (tested): e(t) keeps each goal's running nearest distance, and coverage keeps
-each disc's boundary integral, recomputing at a tick only the discs within 2 r of a new one
-that still have an uncovered arc (the others' arcs cannot change) and summing in the same order.
+tick bit for bit (tested): e(t) keeps each goal's running nearest distance; coverage keeps each
+disc's uncovered arcs and their boundary integral, finds a new disc's arcs among the discs in the
+cells around it, subtracts the new discs' arcs from the old discs that still have arcs left, and
+sums in the same order. The work per new disc no longer grows with the run's length.
 """
 
 from __future__ import annotations
@@ -96,36 +97,60 @@ def reexecute_errors(env, commands, goals, rows) -> np.ndarray:
     return out
 
 
-def _arc_integral(c: np.ndarray, i: int, r: float) -> tuple[float, bool]:
-    """Green's integral over the arcs of disc i (of the sorted distinct centres c) that lie in
-    no other disc, i.e. disc i's share of the union's area; and whether any such arc is left
-    (a disc covered all round stays covered as discs are added)."""
-    two_pi = 2.0 * np.pi
+TWO_PI = 2.0 * np.pi
+
+
+def _share(cx: float, cy: float, a: np.ndarray, b: np.ndarray, r: float) -> float:
+    """Green's integral over the uncovered arcs (a, b) of the disc centred at (cx, cy)."""
+    return 0.5 * np.sum(r * r * (b - a) + cx * r * (np.sin(b) - np.sin(a)) - cy * r * (np.cos(b) - np.cos(a)))
+
+
+def _covered(dx: np.ndarray, dy: np.ndarray, dist: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+    """Arc (lo, hi) of a disc covered by each other disc at offset (dx, dy), 0 < dist < 2 r."""
+    phi = np.arctan2(dy, dx)
+    half = np.arccos(dist / (2.0 * r))
+    lo = np.mod(phi - half, TWO_PI)
+    return lo, lo + 2.0 * half
+
+
+def _arc_integral(c: np.ndarray, i: int, r: float) -> tuple[float, np.ndarray, np.ndarray]:
+    """Disc i's share of the union's area (of the sorted distinct centres c): the Green's
+    integral over its arcs that lie in no other disc; and those arcs (a, b), ascending."""
     delta = c - c[i]
     dist = np.hypot(delta[:, 0], delta[:, 1])
     near = (dist < 2.0 * r) & (dist > 0)
     if near.any():
-        phi = np.arctan2(delta[near, 1], delta[near, 0])
-        half = np.arccos(dist[near] / (2.0 * r))
-        lo = np.mod(phi - half, two_pi)
-        hi = lo + 2.0 * half
+        lo, hi = _covered(delta[near, 0], delta[near, 1], dist[near], r)
         # covered intervals on [0, 2 pi): split the ones that wrap
-        wrap = hi > two_pi
+        wrap = hi > TWO_PI
         lo = np.concatenate([lo, np.zeros(wrap.sum())])
-        hi = np.concatenate([np.minimum(hi, two_pi), hi[wrap] - two_pi])
+        hi = np.concatenate([np.minimum(hi, TWO_PI), hi[wrap] - TWO_PI])
         order = np.argsort(lo)
         lo, hi = lo[order], hi[order]
         reach = np.maximum.accumulate(hi)
         # uncovered gaps: before the first interval, between, after the last
         starts = np.concatenate([[0.0], reach])
-        ends = np.concatenate([lo, [two_pi]])
+        ends = np.concatenate([lo, [TWO_PI]])
         keep = ends > starts
         a, b = starts[keep], ends[keep]
     else:
-        a, b = np.array([0.0]), np.array([two_pi])
-    cx, cy = c[i]
-    share = 0.5 * np.sum(r * r * (b - a) + cx * r * (np.sin(b) - np.sin(a)) - cy * r * (np.cos(b) - np.cos(a)))
-    return share, a.size > 0
+        a, b = np.array([0.0]), np.array([TWO_PI])
+    return _share(c[i, 0], c[i, 1], a, b, r), a, b
+
+
+def _subtract(gaps: list, lo: float, hi: float) -> list:
+    """The open gaps (a, b), ascending, less the closed arc [lo, hi]. Every endpoint is one of
+    the arcs' own, so the gaps are those _arc_integral finds among all the discs, bit for bit."""
+    out = []
+    for a, b in gaps:
+        if hi <= a or lo >= b:
+            out.append((a, b))
+            continue
+        if lo > a:
+            out.append((a, lo))
+        if hi < b:
+            out.append((hi, b))
+    return out
 
 
 def _within(c: np.ndarray, x: float, r: float) -> slice:
@@ -145,48 +170,92 @@ def union_area(centres, r: float) -> float:
     return float(np.cumsum(shares)[-1]) if len(c) else 0.0
 
 
+class _Cells:
+    """Disc ids by square cells of side a little over 2 r: every disc that can meet a disc lies
+    in the 3 x 3 cells around its own."""
+
+    def __init__(self, r: float):
+        self.side = 2.0 * r * (1.0 + 1e-6)  # the margin keeps the rounding of x / side out of play
+        self.ids: dict = {}
+
+    def cell(self, x: float, y: float) -> tuple[int, int]:
+        return int(np.floor(x / self.side)), int(np.floor(y / self.side))
+
+    def add(self, ident: int, x: float, y: float) -> None:
+        self.ids.setdefault(self.cell(x, y), set()).add(ident)
+
+    def discard(self, ident: int, x: float, y: float) -> None:
+        self.ids[self.cell(x, y)].discard(ident)
+
+    def around(self, x: float, y: float) -> list:
+        cx, cy = self.cell(x, y)
+        return [k for i in (cx - 1, cx, cx + 1) for j in (cy - 1, cy, cy + 1) for k in self.ids.get((i, j), ())]
+
+
 def coverage(effects, ticks, radius_mm: float = COVERAGE_RADIUS_MM) -> np.ndarray:
-    """Union area (mm^2) of discs around the salient (dx, dy) among the first t effects."""
+    """Union area (mm^2) of discs around the salient (dx, dy) among the first t effects.
+
+    Incremental, and equal bit for bit to union_area at every tick (tested): a new disc's arcs
+    are found among all the discs near it; a disc with arcs left has the new discs' arcs
+    subtracted from its gaps; a disc covered all round stays so and is not looked at again;
+    the shares are summed in union_area's order.
+    """
     effects = np.asarray(effects, dtype=float)
     r = float(radius_mm)
     salient = is_salient(effects[:, 2])
     seen: set = set()
-    centres = np.empty((0, 2))  # distinct centres so far, in order of arrival
-    shares = np.empty(0)  # each one's arc integral among the discs so far
-    uncovered = np.empty(0, dtype=bool)  # has it any arc outside the other discs?
-    out, done = [], 0
+    xs, ys, shares = [], [], []  # per distinct centre, in order of arrival
+    gaps: dict = {}  # the uncovered arcs of each disc that has any
+    every, open_ = _Cells(r), _Cells(r)
+    X, Y = np.empty(0), np.empty(0)  # the same, as arrays
+    out, done, total = [], 0, 0.0
     for t in np.asarray(ticks, dtype=np.int64):
         if t < done:
             raise ReuseError(f"evaluation ticks must increase, got {np.asarray(ticks).tolist()}")
-        new = []
-        for xy in effects[done:t][salient[done:t], :2]:
-            key = (float(xy[0]), float(xy[1]))
-            if key not in seen:
-                seen.add(key)
-                new.append(xy)
+        first = len(xs)
+        for x, y in effects[done:t][salient[done:t], :2].tolist():
+            if (x, y) not in seen:
+                seen.add((x, y))
+                every.add(len(xs), x, y)
+                xs.append(x)
+                ys.append(y)
+                shares.append(0.0)
         done = int(t)
-        if new:
-            first = len(centres)
-            centres = np.concatenate([centres, np.array(new)])
-            shares = np.concatenate([shares, np.zeros(len(new))])
-            uncovered = np.concatenate([uncovered, np.ones(len(new), dtype=bool)])
-            order = np.lexsort((centres[:, 1], centres[:, 0]))  # np.unique's row order
-            c = centres[order]
-            rank = np.empty(len(order), dtype=np.int64)
-            rank[order] = np.arange(len(order))
-            # the new discs, and their neighbours that still have an uncovered arc
-            redo = set()
-            for k in rank[first:]:
-                band = _within(c, c[k, 0], r)
-                near = np.hypot(c[band, 0] - c[k, 0], c[band, 1] - c[k, 1]) < 2.0 * r
-                redo.update((band.start + np.flatnonzero(near)).tolist())
-            for k in sorted(redo):
-                if uncovered[order[k]]:
-                    band = _within(c, c[k, 0], r)
-                    shares[order[k]], uncovered[order[k]] = _arc_integral(c[band], k - band.start, r)
-            # the same sum, in the same order, as from scratch
-            total = float(np.cumsum(shares[order])[-1])
-        out.append(total if len(centres) else 0.0)
+        if len(xs) > first:
+            X, Y = np.concatenate([X, xs[len(X):]]), np.concatenate([Y, ys[len(Y):]])
+            changed = set()
+            for j in range(first, len(xs)):  # the new discs cover arcs of the open old ones
+                old = np.array([k for k in open_.around(xs[j], ys[j]) if k < first], dtype=np.int64)
+                if old.size == 0:
+                    continue
+                dx, dy = xs[j] - X[old], ys[j] - Y[old]
+                dist = np.hypot(dx, dy)
+                near = (dist < 2.0 * r) & (dist > 0)
+                lo, hi = _covered(dx[near], dy[near], dist[near], r)
+                for k, l, h in zip(old[near].tolist(), lo.tolist(), hi.tolist()):
+                    g = _subtract(gaps[k], l, min(h, TWO_PI))
+                    if h > TWO_PI:
+                        g = _subtract(g, 0.0, h - TWO_PI)
+                    if g != gaps[k]:  # an arc inside the covered part changes nothing
+                        gaps[k] = g
+                        changed.add(k)
+            for k in changed:
+                a, b = np.array([g[0] for g in gaps[k]]), np.array([g[1] for g in gaps[k]])
+                shares[k] = _share(X[k], Y[k], a, b, r)
+                if not gaps[k]:
+                    del gaps[k]
+                    open_.discard(k, xs[k], ys[k])
+            for j in range(first, len(xs)):  # each new disc among all the discs near it, in c's order
+                rows = np.array(every.around(xs[j], ys[j]), dtype=np.int64)
+                rows = rows[np.lexsort((Y[rows], X[rows]))]
+                shares[j], a, b = _arc_integral(np.column_stack([X[rows], Y[rows]]),
+                                                int(np.flatnonzero(rows == j)[0]), r)
+                if a.size:
+                    gaps[j] = list(zip(a.tolist(), b.tolist()))
+                    open_.add(j, xs[j], ys[j])
+            # the same sum, in the same order, as union_area
+            total = float(np.cumsum(np.array(shares)[np.lexsort((Y, X))])[-1])
+        out.append(total)
     return np.array(out)
 
 

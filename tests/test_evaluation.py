@@ -81,10 +81,10 @@ def _clustered_effects(rng, n):
     return effects
 
 
-@pytest.mark.parametrize("n", [1, 60, 700])
-def test_incremental_evaluation_equals_from_scratch_bit_for_bit(rng, n):
+@pytest.mark.parametrize("n,every_step", [(1, False), (60, False), (700, False), (250, True)])
+def test_incremental_evaluation_equals_from_scratch_bit_for_bit(rng, n, every_step):
     effects = _clustered_effects(rng, n)
-    ticks = ev.evaluation_ticks(n)
+    ticks = np.arange(1, n + 1) if every_step else ev.evaluation_ticks(n)
     sal = salient(effects[:, 2])
     # union_area is the plain from-scratch computation: the incremental path must equal it exactly
     scratch = [ev.union_area(effects[:t][sal[:t], :2], 12.5) for t in ticks]

@@ -227,19 +227,21 @@ class Scene:
             px, py, pz = ahead[k:k + 3]
             d2 = (px - ox) ** 2 + (py - oy) ** 2 + (pz - oz) ** 2
             close = d2 < reach2
+            # The client id goes by position in this loop: pybullet parses a keyword argument at
+            # about 1.5 us a call, as much as the rest of the step's bookkeeping.
             if close:
-                reset_pose(marker, targets[k:k + 3], identity, physicsClientId=c)
-                reset_vel(marker, velocity[k:k + 3], zero, physicsClientId=c)
+                reset_pose(marker, targets[k:k + 3], identity, c)
+                reset_vel(marker, velocity[k:k + 3], zero, c)
                 ep.parked = False
             elif not ep.parked:  # out of reach: it cannot touch, so keep it out of the way
-                reset_pose(marker, PARKED, identity, physicsClientId=c)
-                reset_vel(marker, zero, zero, physicsClientId=c)
+                reset_pose(marker, PARKED, identity, c)
+                reset_vel(marker, zero, zero, c)
                 ep.parked = True
             if ep.resting and d2 < wake2:
                 pb.changeDynamics(body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP, physicsClientId=c)
                 ep.resting = False
                 rest.restart()
-            step(physicsClientId=c)
+            step(c)
             ep.stepped += 1
             if close and not ep.touched:
                 for point in contacts(marker, body, physicsClientId=c):
@@ -248,12 +250,12 @@ class Scene:
                         break
             i += 1
             if not ep.resting:
-                pos, ep.quat = get_pose(body, physicsClientId=c)
+                pos, ep.quat = get_pose(body, c)
                 ox, oy, oz = pos[0] / MM, pos[1] / MM, pos[2] / MM
                 ep.object_mm = (ox, oy, oz)
                 if close:  # the marker within reach: the object is not at rest
                     rest.restart()
-                elif rest.at_rest(*get_vel(body, physicsClientId=c)):
+                elif rest.at_rest(*get_vel(body, c)):
                     self._sleep()
                     ep.fall_asleep()
                     if until_rest:

@@ -155,6 +155,25 @@ def test_bit_identical_across_processes(tasks, rng, tmp_path):
     assert here == there  # exact float equality via JSON round trip of repr
 
 
+def test_two_scenes_in_one_process_stay_apart(tasks, rng):
+    """The contact loop passes the client id by position: two scenes (two pybullet clients) in
+    one process give each the effects it gives alone."""
+    commands = random_commands(rng, 80)
+    alone = [SimEnvironment(tasks["ball"]).execute(x).effect for x in commands]
+    cube, ball = Scene(tasks["cube"]), Scene(tasks["ball"])
+    assert cube.client != ball.client
+    touched = 0
+    for x, ref in zip(commands, alone):
+        time_s, _, path, _ = marker_path(x)
+        cube.run(time_s, path)  # stepping the other client in between changes nothing
+        got = ball.run(time_s, path).effect
+        assert got.tobytes() == ref.tobytes()
+        touched += int(got[2])
+    assert touched > 0
+    cube.close()
+    ball.close()
+
+
 def test_replay_runs_the_same_scene_code(tasks, rng):
     env = SimEnvironment(tasks["cube"])
     x = _touching(env, rng, 1)[0]

@@ -3,6 +3,7 @@ import pytest
 
 from reuse import dmp
 from reuse.task import load_tasks
+from tests.workflow_support import TinyRun
 
 
 @pytest.fixture(scope="session")
@@ -27,3 +28,9 @@ def folding_command():
     for j in (2, 4):
         x[4 * j + 1] = x[4 * j + 3] = -400.0
     return x
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory):
+    """The tiny workflow run once for the session; tests that change a tree take a copy."""
+    return TinyRun(tmp_path_factory.mktemp("tiny-pristine"))

@@ -1,26 +1,17 @@
-"""Byte-identical artifacts: the tiny workflow run twice, with -j1 and with -j2 in fresh copies,
-gives the same sha256 for every file under data/ except the logs (Parquet, figures, sidecars)."""
-
-import hashlib
+"""Byte-identical artifacts: the tiny workflow run twice, with -j1 and with -j2 in fresh working
+directories, gives the same sha256 for every file under data/ except the logs (Parquet, figures,
+sidecars)."""
 
 import pytest
 
-from tests.workflow_support import make_workdir, snakemake
-
-
-def _hashes(workdir) -> dict[str, str]:
-    data = workdir / "data"
-    return {str(p.relative_to(data)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(data.rglob("*")) if p.is_file() and "logs" not in p.relative_to(data).parts}
+from tests.workflow_support import file_hashes, make_workdir, snakemake
 
 
 @pytest.mark.slow
-def test_reruns_are_byte_identical(tmp_path):
-    runs = {}
-    for jobs in (1, 2):
-        wd = make_workdir(tmp_path / f"j{jobs}")
-        snakemake(wd, f"-j{jobs}", "all")
-        runs[jobs] = _hashes(wd)
+def test_reruns_are_byte_identical(tmp_path, tiny_run):
+    wd = make_workdir(tmp_path / "j1")
+    snakemake(wd, "-j1", "all")
+    runs = {1: file_hashes(wd), 2: tiny_run.hashes}  # the session's tiny run is the -j2 one
     assert any(name.endswith(".parquet") for name in runs[1])
     assert any(name.endswith(".png") for name in runs[1]) and any(name.endswith(".svg") for name in runs[1])
     assert any(name.endswith(".provenance.json") for name in runs[1])

@@ -7,7 +7,6 @@ import re
 import shutil
 import subprocess
 import sys
-import time
 
 import pytest
 import yaml
@@ -53,12 +52,10 @@ EVERYTHING = (explore(*TASKS) | transfer("cube", "ball") | reuse(*PAIRS) | eval_
 
 
 @pytest.fixture(scope="module")
-def tiny(tmp_path_factory):
-    wd = make_workdir(tmp_path_factory.mktemp("tiny"))
-    assert dry_run_jobs(wd) == EVERYTHING  # the job set of a fresh tree
-    start = time.monotonic()
-    snakemake(wd, "all")
-    print(f"tiny workflow: {time.monotonic() - start:.1f} s")
+def tiny(tiny_run, tmp_path_factory):
+    assert tiny_run.jobs == EVERYTHING  # the job set of a fresh tree
+    wd = tiny_run.copy(tmp_path_factory.mktemp("tiny") / "wd")
+    assert dry_run_jobs(wd) == set()  # the copy is up to date
     return wd
 
 

@@ -3,6 +3,7 @@ config, Snakemake runs against the repo's Snakefile, and the exact job set of a 
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 import shutil
@@ -35,6 +36,30 @@ def make_workdir(path: Path, *overrides: dict) -> Path:
     for i, o in enumerate(overrides):
         (path / "config" / f"override{i}.yaml").write_text(yaml.safe_dump(o))
     return path
+
+
+def file_hashes(workdir: Path) -> dict[str, str]:
+    """sha256 of every file under the workdir's data/, the logs left out."""
+    data = workdir / "data"
+    return {str(p.relative_to(data)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(data.rglob("*")) if p.is_file() and "logs" not in p.relative_to(data).parts}
+
+
+class TinyRun:
+    """One tiny `snakemake all` (-j2, the profile's cores) in a fresh working directory, kept
+    untouched: `jobs` is the dry run's job set before it ran, `hashes` its data files, and
+    `copy` gives a test its own working copy (Snakemake's records and the files' times kept, so
+    the copy is up to date)."""
+
+    def __init__(self, path: Path):
+        self.path = make_workdir(path)
+        self.jobs = dry_run_jobs(self.path)
+        snakemake(self.path, "-j2", "all")
+        self.hashes = file_hashes(self.path)
+
+    def copy(self, dst: Path) -> Path:
+        shutil.copytree(self.path, dst, symlinks=True)
+        return dst
 
 
 def configfiles(workdir: Path, extra=()) -> list[str]:

@@ -106,18 +106,10 @@ class LBFGSBInverse:
         if model.n == 0:
             raise ReuseError("inverse model has no observations")
         start = model.X_normalised[nearest_effect_index(model.Y, goal)].copy()
-        if self.gradient == "analytic":
-            from .lbfgsb import minimize_box  # scipy's routine without minimize's wrapping
+        from .lbfgsb import minimize_box  # scipy's routine without minimize's wrapping
 
-            res = minimize_box(self._objective(goal), start, 0.0, 1.0, self.maxiter, self.ftol, self.gtol,
-                               self.maxls)
-        else:
-            from scipy.optimize import minimize
-
-            res = minimize(
-                self._objective(goal), start, method="L-BFGS-B", bounds=[(0.0, 1.0)] * model.dim,
-                options={"maxiter": self.maxiter, "ftol": self.ftol, "gtol": self.gtol, "maxls": self.maxls},
-            )
+        res = minimize_box(self._objective(goal), start, 0.0, 1.0, self.maxiter, self.ftol, self.gtol, self.maxls,
+                           gradient=self.gradient == "analytic")
         self.last_result = res
         return np.clip(res.x, 0.0, 1.0)
 

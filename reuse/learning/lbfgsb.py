@@ -5,7 +5,7 @@ objects and checks its arguments at every call: at about 24 evaluations per goal
 wrapping cost as much as the LWLR prediction it serves. This driver calls the same compiled
 routine (`setulb`) in the same order, with the same stopping rules, so it returns the same
 iterate bit for bit (tests/test_lbfgsb.py checks it against `minimize`). When scipy's private
-routine is missing or has another signature, `minimize` itself is used.
+routine is missing, and for finite-difference gradients, `minimize` itself is used.
 """
 
 from __future__ import annotations
@@ -41,12 +41,13 @@ _FG, _NEW_X, _CONVERGENCE, _STOP = 3, 1, 4, 5
 
 
 def minimize_box(fun_and_grad, x0, lower: float, upper: float, maxiter: int, ftol: float, gtol: float,
-                 maxls: int) -> Result:
-    """Minimise fun_and_grad(x) -> (f, g) over the box [lower, upper]^d from x0."""
+                 maxls: int, gradient: bool = True) -> Result:
+    """Minimise fun_and_grad(x) -> (f, g) over the box [lower, upper]^d from x0; with
+    gradient=False, fun_and_grad is fun(x) -> f and scipy's finite differences give g."""
     x = np.clip(np.asarray(x0, dtype=float).ravel(), lower, upper)
     n = x.size
-    if _SETULB is None:  # pragma: no cover
-        return _with_minimize(fun_and_grad, x, lower, upper, maxiter, ftol, gtol, maxls)
+    if _SETULB is None or not gradient:
+        return _with_minimize(fun_and_grad, x, lower, upper, maxiter, ftol, gtol, maxls, gradient)
     m = MAXCOR
     low, high = np.full(n, float(lower)), np.full(n, float(upper))
     nbd = np.full(n, 2, dtype=np.int32)  # bounded below and above
@@ -74,9 +75,9 @@ def minimize_box(fun_and_grad, x0, lower: float, upper: float, maxiter: int, fto
     return Result(x, float(f), nit, nfev, status)
 
 
-def _with_minimize(fun_and_grad, x, lower, upper, maxiter, ftol, gtol, maxls):  # pragma: no cover
+def _with_minimize(fun, x, lower, upper, maxiter, ftol, gtol, maxls, gradient):
     from scipy.optimize import minimize
 
-    res = minimize(fun_and_grad, x, jac=True, method="L-BFGS-B", bounds=[(lower, upper)] * x.size,
+    res = minimize(fun, x, jac=True if gradient else None, method="L-BFGS-B", bounds=[(lower, upper)] * x.size,
                    options={"maxiter": maxiter, "ftol": ftol, "gtol": gtol, "maxls": maxls})
     return Result(res.x, float(res.fun), res.nit, res.nfev, res.status)

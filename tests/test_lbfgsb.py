@@ -60,3 +60,15 @@ def test_same_result_when_it_converges(rng):
                        options={"maxiter": inv.maxiter, "ftol": inv.ftol, "gtol": inv.gtol, "maxls": inv.maxls})
         got = lbfgsb.minimize_box(fg, start, 0.0, 1.0, inv.maxiter, inv.ftol, inv.gtol, inv.maxls)
         assert got.x.tobytes() == ref.x.tobytes() and got.status == ref.status == 0
+
+
+def test_finite_differences_go_through_minimize(rng):
+    model = jumpy_model(rng, n=200)
+    inv = LBFGSBInverse(model, gradient="finite-difference", maxiter=5)
+    goal = np.array([15.0, 5.0, 1.0])
+    f = inv._objective(goal)
+    start = model.X_normalised[nearest_effect_index(model.Y, goal)].copy()
+    ref = minimize(f, start, method="L-BFGS-B", bounds=[(0.0, 1.0)] * model.dim,
+                   options={"maxiter": 5, "ftol": inv.ftol, "gtol": inv.gtol, "maxls": inv.maxls})
+    got = lbfgsb.minimize_box(f, start, 0.0, 1.0, 5, inv.ftol, inv.gtol, inv.maxls, gradient=False)
+    assert got.x.tobytes() == ref.x.tobytes() and got.nfev == ref.nfev

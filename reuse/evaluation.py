@@ -162,7 +162,8 @@ def _within(c: np.ndarray, x: float, r: float) -> slice:
 
 def union_area(centres, r: float) -> float:
     """Exact area of the union of discs of radius r (Green's theorem over uncovered arcs)."""
-    c = np.unique(np.asarray(centres, dtype=float).reshape(-1, 2), axis=0)
+    # + 0.0 turns -0.0 into 0.0: one centre, whichever of the two np.unique would keep
+    c = np.unique(np.asarray(centres, dtype=float).reshape(-1, 2) + 0.0, axis=0)
     shares = np.empty(len(c))
     for i in range(len(c)):
         band = _within(c, c[i, 0], r)  # the other rows are not near disc i: same arcs, fewer rows
@@ -213,7 +214,7 @@ def coverage(effects, ticks, radius_mm: float = COVERAGE_RADIUS_MM) -> np.ndarra
         if t < done:
             raise ReuseError(f"evaluation ticks must increase, got {np.asarray(ticks).tolist()}")
         first = len(xs)
-        for x, y in effects[done:t][salient[done:t], :2].tolist():
+        for x, y in (effects[done:t][salient[done:t], :2] + 0.0).tolist():  # -0.0 as in union_area
             if (x, y) not in seen:
                 seen.add((x, y))
                 every.add(len(xs), x, y)

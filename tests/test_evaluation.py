@@ -120,3 +120,17 @@ def test_reexecuting_the_neighbours_gives_the_same_errors_on_the_real_scene(task
     out = ev.evaluate(effects, goals)
     again = ev.reexecute_errors(SimEnvironment(tasks["cube"]), commands, goals, out["rows"])
     np.testing.assert_array_equal(again, out["errors"])
+
+
+def test_signed_zeros_are_one_centre():
+    """(0, -0.0) and (0, 0.0) are one centre in both computations, whichever comes first (found
+    by review: np.unique's sort kept either, and the arcs differed in the last bit)."""
+    xy = [[600, 900], [700, -700], [500, -600], [2000, 1900], [0.0, 0.0], [700, -500], [0.5, 0.0],
+          [0.0, -0.0], [0.0, -0.0], [0.0, 0.0], [0.0, -0.0], [0.0, 0.0], [900, -900], [2500, -1600],
+          [0.0, 0.0], [1300, -1100], [0.0, -0.0]]
+    effects = np.column_stack([np.array(xy, float), np.ones(len(xy))])
+    ticks = np.arange(1, len(xy) + 1)
+    scratch = [ev.union_area(effects[:t, :2], 12.5) for t in ticks]
+    assert ev.coverage(effects, ticks).tobytes() == np.array(scratch).tobytes()
+    flipped = [ev.union_area(np.where(effects[:t, :2] == 0, -0.0, effects[:t, :2]), 12.5) for t in ticks]
+    assert np.array(flipped).tobytes() == np.array(scratch).tobytes()

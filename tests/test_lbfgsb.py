@@ -72,3 +72,15 @@ def test_finite_differences_go_through_minimize(rng):
                    options={"maxiter": 5, "ftol": inv.ftol, "gtol": inv.gtol, "maxls": inv.maxls})
     got = lbfgsb.minimize_box(f, start, 0.0, 1.0, 5, inv.ftol, inv.gtol, inv.maxls, gradient=False)
     assert got.x.tobytes() == ref.x.tobytes() and got.nfev == ref.nfev
+
+
+def test_a_negative_zero_start_is_clipped_as_scipy_does():
+    def flat(x):
+        return 0.0, np.zeros_like(x)
+
+    start = np.full(5, -0.0)
+    ref = minimize(flat, start, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * 5)
+    got = lbfgsb.minimize_box(flat, start, 0.0, 1.0, 500, 1e-5, 1e-3, 5)
+    assert got.x.tobytes() == ref.x.tobytes()
+    with pytest.raises(ValueError, match="maxls"):
+        lbfgsb.minimize_box(flat, start, 0.0, 1.0, 500, 1e-5, 1e-3, 0)

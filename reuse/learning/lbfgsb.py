@@ -44,12 +44,15 @@ def minimize_box(fun_and_grad, x0, lower: float, upper: float, maxiter: int, fto
                  maxls: int, gradient: bool = True) -> Result:
     """Minimise fun_and_grad(x) -> (f, g) over the box [lower, upper]^d from x0; with
     gradient=False, fun_and_grad is fun(x) -> f and scipy's finite differences give g."""
-    x = np.clip(np.asarray(x0, dtype=float).ravel(), lower, upper)
+    x = np.asarray(x0, dtype=float).ravel()
     n = x.size
+    if maxls < 1:
+        raise ValueError(f"maxls is {maxls}, expected at least 1")
+    low, high = np.full(n, float(lower)), np.full(n, float(upper))
+    x = np.clip(x, low, high)  # array bounds, as scipy clips (scalar bounds keep a -0.0)
     if _SETULB is None or not gradient:
         return _with_minimize(fun_and_grad, x, lower, upper, maxiter, ftol, gtol, maxls, gradient)
     m = MAXCOR
-    low, high = np.full(n, float(lower)), np.full(n, float(upper))
     nbd = np.full(n, 2, dtype=np.int32)  # bounded below and above
     factr, f, g = ftol / np.finfo(float).eps, np.array(0.0), np.zeros(n)
     wa = np.zeros(2 * m * n + 5 * n + 11 * m * m + 8 * m)
@@ -61,7 +64,7 @@ def minimize_box(fun_and_grad, x0, lower: float, upper: float, maxiter: int, fto
         _SETULB(m, x, low, high, nbd, f, g, factr, gtol, wa, iwa, task, lsave, isave, dsave, maxls, ln_task)
         if task[0] == _FG:
             f, g = fun_and_grad(x.copy())
-            f, g = float(f), np.asarray(g, dtype=np.float64)
+            f, g = float(f if np.isscalar(f) else np.asarray(f).item()), np.asarray(g, dtype=np.float64)
             nfev += 1
         elif task[0] == _NEW_X:
             nit += 1

@@ -24,6 +24,7 @@ from reuse.hardware.emulator import BusEmulator, Fault
 from reuse.hardware.hybrid import HybridEnvironment, make_hybrid_environment
 from reuse.hardware.journal import PREFIX
 from reuse.hardware.motive import write_motive_csv
+from reuse.hardware.realtime import STOP_SIGNALS
 from reuse.hardware.natnet_client import FakeNatNetServer
 from reuse.hardware.replay import replay_run
 from reuse.runfiles import Step, make_metadata, read_run, read_steps, write_run
@@ -90,7 +91,7 @@ def explore_command(port, tmp_path):
 def _stop_signals_default():
     """A child's stop signals as at a terminal: a suite started in the background inherits an
     ignored SIGINT (`cmd &` in a script) or SIGHUP (nohup), and the run would then ignore it too."""
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+    for sig in (signal.SIGINT, *STOP_SIGNALS):
         signal.signal(sig, signal.SIG_DFL)
 
 

@@ -10,6 +10,12 @@ from reuse.learning.inverse import LBFGSBInverse, nearest_effect_index
 from reuse.learning.lwlr import LWLRForwardModel
 
 
+def scipy_result(fun, start, inv, maxiter, jac=True):
+    """The reference: scipy.optimize.minimize with the inverse's options."""
+    return minimize(fun, start, jac=jac, method="L-BFGS-B", bounds=[(0.0, 1.0)] * start.size,
+                    options={"maxiter": maxiter, "ftol": inv.ftol, "gtol": inv.gtol, "maxls": inv.maxls})
+
+
 def jumpy_model(rng, n=600):
     """Effects with no smooth structure, as on the push scene: the LWLR surface jumps wherever
     the neighbour set changes, so line searches fail and every stopping rule is exercised."""
@@ -29,8 +35,7 @@ def test_same_iterates_as_scipy_minimize(rng, objective, maxiter):
     for goal in np.column_stack([rng.uniform(-80, 80, (25, 2)), rng.random(25) < 0.7]):
         fg = inv._objective(goal)
         start = model.X_normalised[nearest_effect_index(model.Y, goal)].copy()
-        ref = minimize(fg, start, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * model.dim,
-                       options={"maxiter": maxiter, "ftol": inv.ftol, "gtol": inv.gtol, "maxls": inv.maxls})
+        ref = scipy_result(fg, start, inv, maxiter)
         got = lbfgsb.minimize_box(fg, start, 0.0, 1.0, maxiter, inv.ftol, inv.gtol, inv.maxls)
         assert got.x.tobytes() == ref.x.tobytes()
         assert got.fun == ref.fun and got.nit == ref.nit and got.status == ref.status
@@ -56,8 +61,7 @@ def test_same_result_when_it_converges(rng):
         goal = np.array(goal)
         fg = inv._objective(goal)
         start = model.X_normalised[nearest_effect_index(model.Y, goal)].copy()
-        ref = minimize(fg, start, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * model.dim,
-                       options={"maxiter": inv.maxiter, "ftol": inv.ftol, "gtol": inv.gtol, "maxls": inv.maxls})
+        ref = scipy_result(fg, start, inv, inv.maxiter)
         got = lbfgsb.minimize_box(fg, start, 0.0, 1.0, inv.maxiter, inv.ftol, inv.gtol, inv.maxls)
         assert got.x.tobytes() == ref.x.tobytes() and got.status == ref.status == 0
 
@@ -68,8 +72,7 @@ def test_finite_differences_go_through_minimize(rng):
     goal = np.array([15.0, 5.0, 1.0])
     f = inv._objective(goal)
     start = model.X_normalised[nearest_effect_index(model.Y, goal)].copy()
-    ref = minimize(f, start, method="L-BFGS-B", bounds=[(0.0, 1.0)] * model.dim,
-                   options={"maxiter": 5, "ftol": inv.ftol, "gtol": inv.gtol, "maxls": inv.maxls})
+    ref = scipy_result(f, start, inv, 5, jac=None)
     got = lbfgsb.minimize_box(f, start, 0.0, 1.0, 5, inv.ftol, inv.gtol, inv.maxls, gradient=False)
     assert got.x.tobytes() == ref.x.tobytes() and got.nfev == ref.nfev
 

@@ -1,4 +1,5 @@
-"""pybullet, imported once with its build banner kept off stderr (errors stay one line)."""
+"""pybullet, imported once with its build banner kept off stderr (errors stay one line), and
+the physics-only client the scenes use."""
 
 import os
 import sys
@@ -19,3 +20,14 @@ def _quiet_import():
 
 
 pb = _quiet_import()
+
+
+def physics_client() -> int:
+    """A DIRECT client without pybullet's CPU renderer (no part in the physics, tested): the
+    renderer meshes every body created, and episodes create two. reuse.render draws in a
+    client of its own."""
+    client = pb.connect(pb.DIRECT)
+    plugin = pb.loadPlugin("tinyRendererPlugin", physicsClientId=client)  # the built-in one's id
+    if plugin >= 0:
+        pb.unloadPlugin(plugin, physicsClientId=client)
+    return client

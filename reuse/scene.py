@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from ._bullet import pb
+from ._bullet import pb, physics_client
 
 from .task import Task
 
@@ -54,7 +54,7 @@ class Scene:
 
     def __init__(self, task: Task):
         self.task = task
-        self.client = pb.connect(pb.DIRECT)
+        self.client = physics_client()
         self._build()
         # Settle on the table once; every episode then starts from this pose, asleep.
         for _ in range(int(round(SETTLE_TIME_S / task.physics.time_step_s))):

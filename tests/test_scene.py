@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from reuse import errors
+from reuse import scene as scene_module
 from reuse.environment import SimEnvironment, marker_path
 from reuse.scene import Episode, RestRule, Scene, run_marker_path
 from reuse.task import Task, load_tasks, resolve_task
@@ -172,6 +173,27 @@ def test_two_scenes_in_one_process_stay_apart(tasks, rng):
     assert touched > 0
     cube.close()
     ball.close()
+
+
+@pytest.mark.parametrize("name", ["cube", "ball"])
+def test_renderer_takes_no_part_in_the_physics(tasks, rng, monkeypatch, name):
+    """Scenes drop pybullet's CPU renderer (episodes create bodies, and it meshes each one):
+    the effects equal those of a scene that keeps it, bit for bit."""
+    fast = Scene(tasks[name])
+    monkeypatch.setattr(scene_module, "physics_client", lambda: scene_module.pb.connect(scene_module.pb.DIRECT))
+    kept = Scene(tasks[name])
+    load = scene_module.pb.loadPlugin  # the built-in renderer's id, or -1 once it is unloaded
+    assert load("tinyRendererPlugin", physicsClientId=fast.client) < 0
+    assert load("tinyRendererPlugin", physicsClientId=kept.client) >= 0
+    touched = 0
+    for x in random_commands(rng, 200):
+        time_s, _, path, _ = marker_path(x)
+        got, ref = fast.run(time_s, path), kept.run(time_s, path)
+        assert got.effect.tobytes() == ref.effect.tobytes() and got.physics_steps == ref.physics_steps
+        touched += int(ref.effect[2])
+    assert touched > 5
+    fast.close()
+    kept.close()
 
 
 def test_replay_runs_the_same_scene_code(tasks, rng):

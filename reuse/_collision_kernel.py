@@ -3,7 +3,9 @@ axis test as reuse.arm.self_collisions, pose by pose, stopping at the first hit.
 thousands of times, and the NumPy version spends most of its time on small-array overhead."""
 
 import numpy as np
-from numba import njit
+from ._extensions import numba_njit
+
+njit = numba_njit()  # numba, started without scipy.linalg's __init__
 
 
 @njit(cache=True)

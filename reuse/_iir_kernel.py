@@ -4,7 +4,9 @@ the same bit for bit (tested against scipy). An episode needs one filter run, an
 scipy.signal for it cost every stage process more CPU than the run's filtering."""
 
 import numpy as np
-from numba import njit
+from ._extensions import numba_njit
+
+njit = numba_njit()  # numba, started without scipy.linalg's __init__
 
 
 @njit(cache=True)

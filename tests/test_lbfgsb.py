@@ -1,10 +1,5 @@
 """The lean L-BFGS-B driver returns what scipy.optimize.minimize returns, bit for bit."""
 
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scipy.optimize import minimize
@@ -13,8 +8,6 @@ from reuse import dmp
 from reuse.learning import lbfgsb
 from reuse.learning.inverse import LBFGSBInverse, nearest_effect_index
 from reuse.learning.lwlr import LWLRForwardModel
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def scipy_result(fun, start, inv, maxiter, jac=True):
@@ -95,20 +88,3 @@ def test_a_negative_zero_start_is_clipped_as_scipy_does():
     with pytest.raises(ValueError, match="maxls"):
         lbfgsb.minimize_box(flat, start, 0.0, 1.0, 500, 1e-5, 1e-3, 0)
 
-
-def test_the_routine_loads_without_scipy_optimize():
-    """The driver loads scipy's compiled routine alone (scipy.optimize's __init__ costs a run
-    process about 0.2 s); a later `import scipy.optimize` uses that same module."""
-    code = (
-        "import sys, numpy as np\n"
-        "from reuse.learning import lbfgsb\n"
-        "res = lbfgsb.minimize_box(lambda x: (float(((x - 0.3) ** 2).sum()), 2 * (x - 0.3)), np.zeros(4),"
-        " 0.0, 1.0, 100, 1e-12, 1e-8, 5)\n"
-        "assert 'scipy.optimize' not in sys.modules, 'scipy.optimize was imported'\n"
-        "assert np.allclose(res.x, 0.3), res.x\n"
-        "import scipy.optimize._lbfgsb as ext\n"
-        "assert ext.setulb is lbfgsb._SETULB\n"
-    )
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
-    assert proc.returncode == 0, proc.stderr[-2000:]

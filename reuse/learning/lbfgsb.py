@@ -6,21 +6,16 @@ wrapping cost as much as the LWLR prediction it serves. This driver calls the sa
 routine (`setulb`) in the same order, with the same stopping rules, so it returns the same
 iterate bit for bit (tests/test_lbfgsb.py checks it against `minimize`). When scipy's private
 routine is missing, and for finite-difference gradients, `minimize` itself is used.
-
-The routine's compiled module is loaded from its file: `import scipy.optimize` runs the
-package's __init__, which loads every optimiser scipy has, about 0.2 s of every run process.
-It goes into sys.modules under its own name, so a later `import scipy.optimize` uses it.
+The routine's compiled module is loaded on its own, without scipy.optimize (reuse._extensions).
 """
 
 from __future__ import annotations
 
-import importlib.machinery
-import importlib.util
-import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
+
+from .._extensions import load
 
 MAXCOR = 10  # scipy's default number of stored corrections
 MAXFUN = 15000  # scipy's default evaluation budget
@@ -35,25 +30,11 @@ class Result:
     status: int  # 0 converged, 1 iteration or evaluation limit, 2 other stop (as scipy)
 
 
-def _lbfgsb_module(name: str = "scipy.optimize._lbfgsb"):
-    """scipy's compiled L-BFGS-B module, without scipy.optimize's __init__ (None: not found)."""
-    if name in sys.modules:
-        return sys.modules[name]
-    scipy = importlib.util.find_spec("scipy")  # locates scipy, imports none of its subpackages
-    folder = Path(scipy.submodule_search_locations[0], "optimize") if scipy else None
-    for suffix in importlib.machinery.EXTENSION_SUFFIXES if folder else ():
-        path = folder / ("_lbfgsb" + suffix)
-        if path.is_file():
-            loader = importlib.machinery.ExtensionFileLoader(name, str(path))
-            module = importlib.util.module_from_spec(importlib.util.spec_from_file_location(name, path, loader=loader))
-            loader.exec_module(module)
-            sys.modules[name] = module
-            return module
-    return None
-
-
 def _setulb():
-    return getattr(_lbfgsb_module(), "setulb", None)
+    try:
+        return load("scipy.optimize._lbfgsb").setulb
+    except (ImportError, AttributeError):  # pragma: no cover - another scipy layout
+        return None
 
 
 _SETULB = _setulb()

@@ -23,12 +23,12 @@ solution is used; otherwise the explicit pinv (the paper's definition) is used.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import lapack
-
+from .._extensions import load
 from ..errors import ReuseError
 
 RCOND_CHOLESKY = 1e-10
-_dpotrf, _dpocon, _dpotrs = lapack.dpotrf, lapack.dpocon, lapack.dpotrs
+_lapack = load("scipy.linalg._flapack")  # scipy.linalg.lapack's routines, without scipy.linalg
+_dpotrf, _dpocon, _dpotrs = _lapack.dpotrf, _lapack.dpocon, _lapack.dpotrs
 
 
 def _solve_psd(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -1,0 +1,46 @@
+"""A run process loads scipy's compiled modules on their own (reuse._extensions): episodes and
+inverse queries work without scipy.linalg's or scipy.optimize's __init__, and a later import of
+those packages uses the very modules already loaded."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+RUN = """
+import sys
+import numpy as np
+from reuse import dmp
+from reuse.environment import SimEnvironment
+from reuse.learning.inverse import LBFGSBInverse
+from reuse.learning.lwlr import LWLRForwardModel
+from reuse.task import load_tasks
+
+env = SimEnvironment(load_tasks()["cube"])
+b = dmp.motor_bounds()
+X = np.random.default_rng(0).uniform(b[:, 0], b[:, 1], size=(60, 26))
+Y = np.array([env.execute(x).effect for x in X])  # DMP filter and self-collision kernels
+model = LWLRForwardModel(b).fit(X, Y + np.arange(60)[:, None])  # distinct effects
+x = LBFGSBInverse(model).infer(np.array([10.0, -5.0, 1.0]))
+assert x.shape == (26,) and np.all(np.isfinite(x))
+loaded = sorted(m for m in sys.modules if m.startswith("scipy."))
+print(loaded)
+assert "scipy.linalg" not in sys.modules and "scipy.optimize" not in sys.modules, loaded
+
+from reuse import _extensions
+from reuse.learning import lbfgsb, lwlr
+from scipy.linalg import lapack
+from scipy.optimize import _lbfgsb, minimize
+assert lapack.dpotrf is lwlr._dpotrf and _lbfgsb.setulb is lbfgsb._SETULB
+res = minimize(lambda v: ((v - 0.3) ** 2).sum(), np.zeros(3), method="L-BFGS-B", bounds=[(0, 1)] * 3)
+assert np.allclose(res.x, 0.3, atol=1e-6), res.x  # scipy's own path runs on the loaded module
+assert all(sys.modules[name] is _extensions.load(name) for name in _extensions.NUMBA_TABLES)
+"""
+
+
+def test_a_run_needs_neither_scipy_linalg_nor_scipy_optimize():
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.run([sys.executable, "-c", RUN], capture_output=True, text=True, env=env, cwd=ROOT)
+    assert proc.returncode == 0, proc.stdout[-1000:] + proc.stderr[-2000:]

@@ -100,7 +100,10 @@ def read_table(path) -> tuple[pa.Table, bytes | None]:
     """The table (every page checksum verified) and its raw `reuse` metadata (digest verified)."""
     path = Path(path)
     with _reading(path):
-        table = pq.read_table(path, page_checksum_verification=True)
+        # ParquetFile, not pq.read_table: that one goes through pyarrow.dataset, whose import
+        # costs about 60 ms, most of a short stage's read
+        with pq.ParquetFile(path, page_checksum_verification=True) as parquet:
+            table = parquet.read()
         names = table.column_names
     return table, _verified(path, table.schema.metadata or {}, names)
 

@@ -1,6 +1,7 @@
-"""A run process loads scipy's compiled modules on their own (reuse._extensions): episodes and
-inverse queries work without scipy.linalg's or scipy.optimize's __init__, and a later import of
-those packages uses the very modules already loaded."""
+"""What a stage process imports. A run process loads scipy's compiled modules on their own
+(reuse._extensions): episodes and inverse queries work without scipy.linalg's or
+scipy.optimize's __init__, and a later import of those packages uses the very modules already
+loaded. Reading a stage file does not import pyarrow.dataset."""
 
 import os
 import subprocess
@@ -40,7 +41,28 @@ assert all(sys.modules[name] is _extensions.load(name) for name in _extensions.N
 """
 
 
-def test_a_run_needs_neither_scipy_linalg_nor_scipy_optimize():
+READ = """
+import sys
+import pyarrow as pa
+from reuse.parquetio import read_table, write_table
+
+path = sys.argv[1]
+write_table(pa.table({"x": [1.0, 2.0]}), {"schema": "test"}, path)
+table, raw = read_table(path)
+assert table.column("x").to_pylist() == [1.0, 2.0] and raw is not None
+assert "pyarrow.dataset" not in sys.modules
+"""
+
+
+def _python(code, *args):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.run([sys.executable, "-c", RUN], capture_output=True, text=True, env=env, cwd=ROOT)
+    proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env, cwd=ROOT)
     assert proc.returncode == 0, proc.stdout[-1000:] + proc.stderr[-2000:]
+
+
+def test_a_run_needs_neither_scipy_linalg_nor_scipy_optimize():
+    _python(RUN)
+
+
+def test_reading_a_stage_file_needs_no_pyarrow_dataset(tmp_path):
+    _python(READ, str(tmp_path / "t.parquet"))

@@ -10,9 +10,10 @@ bins of that EXPLORE run (seed 1000). Reported per run: the time per step split 
 update (LWLR), the inverse query (L-BFGS-B on the LWLR, goal steps only) and the episode (DMP,
 arm, pybullet); the inverse per goal step and the mean contact episode (a longer run babbles
 goals, and so touches, more often: the per-step mix changes with n); the peak resident memory;
-and the time of the nearest-neighbour evaluation of the run (e(t) and coverage at every tick). The baseline of each figure is the same figure at the
-smallest n, measured in the same invocation: the goal is a per-step time at n = 10 000 of at
-most 2x that at n = 1000. One core: BLAS threads pinned to 1. Results: printed, written to
+and the time of the nearest-neighbour evaluation of the run (e(t) and coverage at every tick).
+The baseline of each figure is the same figure at the smallest n, measured in the same
+invocation, first and again last (their mean; their difference is the machine's drift): the
+goal is a per-step time at n = 10 000 of at most 2x that at n = 1000. One core: BLAS threads pinned to 1. Results: printed, written to
 benchmarks/results/scaling.json and plotted in benchmarks/results/scaling.png.
 """
 
@@ -130,7 +131,7 @@ def plot(rows: list, path: Path):
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     for kind, style in (("explore", "-o"), ("reuse", "--s")):
-        sel = [r for r in rows if r["kind"] == kind]
+        sel = [r for r in rows if r["kind"] == kind and not r.get("again")]
         ns = [r["n"] for r in sel]
         for part in PARTS + ("step",):
             key = "step_ms" if part == "step" else f"{part}_ms_per_step"
@@ -138,7 +139,7 @@ def plot(rows: list, path: Path):
         axes[1].plot(ns, [r["peak_rss_mb"] for r in sel], style, label=kind)
         axes[2].plot(ns, [r["evaluation_s"] for r in sel], style, label=kind)
     base = min(r["n"] for r in rows)
-    ref = [r for r in rows if r["n"] == base and r["kind"] == "explore"][0]["step_ms"]
+    ref = sum(r["step_ms"] for r in rows if r["n"] == base and r["kind"] == "explore") / 2
     axes[0].axhline(2 * ref, color="grey", lw=0.8, ls=":", label=f"2x EXPLORE at n={base}")
     for ax, title, unit in zip(axes, ("time per step", "peak memory", "evaluation (e(t) + coverage)"),
                                ("ms", "MB", "s")):
@@ -166,28 +167,36 @@ def main(argv=None):
     ns = [100, 200] if args.quick else sorted(args.n)
     rows = []
     with tempfile.TemporaryDirectory(prefix="reuse-scaling-") as tmp:
-        for n in ns:
-            source = Path(tmp) / f"explore{n}.parquet"
+        # the smallest n runs first and again last: the baseline is their mean, and their
+        # difference shows how far this machine's speed drifted during the invocation
+        for i, n in enumerate(ns + ns[:1]):
+            again = i == len(ns)
+            source = Path(tmp) / f"explore{n}{'-again' if again else ''}.parquet"
             for kind in ("explore", "reuse"):
-                print(f"{kind} n={n} ...", flush=True)
+                print(f"{kind} n={n}{' (again)' if again else ''} ...", flush=True)
                 rows.append(run_child(kind, n, source if kind == "reuse" else None,
                                       source if kind == "explore" else Path(tmp) / f"reuse{n}.parquet"))
-    base = {r["kind"]: r for r in rows if r["n"] == ns[0]}
+                rows[-1]["again"] = again
+    base = {kind: sum(r["step_ms"] for r in rows if r["kind"] == kind and r["n"] == ns[0]) / 2
+            for kind in ("explore", "reuse")}
     for r in rows:
-        r["step_over_smallest_n"] = r["step_ms"] / base[r["kind"]]["step_ms"]
+        r["step_over_smallest_n"] = r["step_ms"] / base[r["kind"]]
     header = (f"{'run':8s} {'n':>6s} {'step ms':>8s} {'x n0':>5s} {'update':>7s} {'inverse':>8s} {'episode':>8s} "
               f"{'other':>6s} {'inv/goal':>8s} {'contact':>8s} {'salient':>7s} {'peak MB':>8s} {'eval s':>7s}")
     print("\n" + header)
     for r in rows:
-        print(f"{r['kind']:8s} {r['n']:6d} {r['step_ms']:8.2f} {r['step_over_smallest_n']:5.2f} "
+        print(f"{r['kind'] + ('*' if r['again'] else ''):8s} {r['n']:6d} {r['step_ms']:8.2f} {r['step_over_smallest_n']:5.2f} "
               f"{r['update_ms_per_step']:7.3f} {r['inverse_ms_per_step']:8.2f} {r['episode_ms_per_step']:8.2f} "
               f"{r['other_ms_per_step']:6.2f} {r['inverse_ms_per_goal_step']:8.2f} {r['contact_episode_ms']:8.2f} "
               f"{r['salient'] / r['n']:7.2f} {r['peak_rss_mb']:8.0f} "
               f"{r['evaluation_s']:7.2f}")
     top = max(ns)
+    print(f"(* the n = {ns[0]} run again, last; x n0 is against the mean of the two n = {ns[0]} runs)")
     for kind in ("explore", "reuse"):
-        r = [x for x in rows if x["kind"] == kind and x["n"] == top][0]
-        print(f"{kind}: time per step at n = {top} is {r['step_over_smallest_n']:.2f}x that at n = {ns[0]} (goal <= 2)")
+        r = [x for x in rows if x["kind"] == kind and x["n"] == top and not x["again"]][0]
+        first, last = [x["step_ms"] for x in rows if x["kind"] == kind and x["n"] == ns[0]]
+        print(f"{kind}: time per step at n = {top} is {r['step_over_smallest_n']:.2f}x that at n = {ns[0]} "
+              f"(goal <= 2; the n = {ns[0]} run took {first:.2f} ms per step first, {last:.2f} last)")
     RESULTS.mkdir(parents=True, exist_ok=True)
     out = RESULTS / "scaling.json"
     out.write_text(json.dumps({"n": ns, "cpu_count": os.cpu_count(), "load_average_1min": os.getloadavg()[0],

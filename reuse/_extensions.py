@@ -4,9 +4,10 @@ A run needs four of them: LAPACK's Cholesky routines (scipy.linalg._flapack, for
 L-BFGS-B (scipy.optimize._lbfgsb, for the inverse), and the BLAS and LAPACK tables that numba
 looks up when it starts (scipy.linalg.cython_blas, cython_lapack). Importing them the usual way
 runs scipy.linalg's and scipy.optimize's __init__, which load every public function of both
-packages: about 0.35 s of every run process, against a few milliseconds for the four files.
+packages: about 0.4 s of every run process, against a few milliseconds for the four files.
 Each module goes into sys.modules under its own name, so a later `import scipy.linalg` uses
-that very module (tested). Where scipy's layout has no such file, it is imported as usual.
+that very module (tested). Where scipy's layout has no such file, or the file does not load on
+its own, the module is imported as usual.
 """
 
 from __future__ import annotations
@@ -40,8 +41,11 @@ def load(name: str):
     if path is None:  # pragma: no cover - another scipy layout
         return importlib.import_module(name)
     loader = importlib.machinery.ExtensionFileLoader(name, str(path))
-    module = importlib.util.module_from_spec(importlib.util.spec_from_file_location(name, path, loader=loader))
-    loader.exec_module(module)
+    try:
+        module = importlib.util.module_from_spec(importlib.util.spec_from_file_location(name, path, loader=loader))
+        loader.exec_module(module)
+    except ImportError:  # pragma: no cover - a module that needs its package after all
+        return importlib.import_module(name)
     sys.modules[name] = module
     return module
 

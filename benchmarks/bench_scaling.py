@@ -13,8 +13,9 @@ goals, and so touches, more often: the per-step mix changes with n); the peak re
 and the time of the nearest-neighbour evaluation of the run (e(t) and coverage at every tick).
 The baseline of each figure is the same figure at the smallest n, measured in the same
 invocation, first and again last (their mean; their difference is the machine's drift): the
-goal is a per-step time at n = 10 000 of at most 2x that at n = 1000. One core: BLAS threads pinned to 1. Results: printed, written to
-benchmarks/results/scaling.json and plotted in benchmarks/results/scaling.png.
+goal is a per-step time at n = 10 000 of at most 2x that at n = 1000. One core: BLAS threads
+pinned to 1. Results: printed, written to benchmarks/results/scaling.json and plotted in
+benchmarks/results/scaling.png.
 """
 
 from __future__ import annotations
@@ -123,6 +124,17 @@ def run_child(kind, n, source, out) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def smallest_n_ms(rows: list, kind: str, n: int) -> tuple[float, float]:
+    """Step times of the two runs at the smallest n: (first, again last)."""
+    first, last = [r["step_ms"] for r in rows if r["kind"] == kind and r["n"] == n]
+    return first, last
+
+
+def baseline_ms(rows: list, kind: str, n: int) -> float:
+    """The baseline: the mean step time of the two runs at the smallest n."""
+    return sum(smallest_n_ms(rows, kind, n)) / 2
+
+
 def plot(rows: list, path: Path):
     import matplotlib
 
@@ -131,7 +143,7 @@ def plot(rows: list, path: Path):
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     for kind, style in (("explore", "-o"), ("reuse", "--s")):
-        sel = [r for r in rows if r["kind"] == kind and not r.get("again")]
+        sel = [r for r in rows if r["kind"] == kind and not r["again"]]
         ns = [r["n"] for r in sel]
         for part in PARTS + ("step",):
             key = "step_ms" if part == "step" else f"{part}_ms_per_step"
@@ -139,7 +151,7 @@ def plot(rows: list, path: Path):
         axes[1].plot(ns, [r["peak_rss_mb"] for r in sel], style, label=kind)
         axes[2].plot(ns, [r["evaluation_s"] for r in sel], style, label=kind)
     base = min(r["n"] for r in rows)
-    ref = sum(r["step_ms"] for r in rows if r["n"] == base and r["kind"] == "explore") / 2
+    ref = baseline_ms(rows, "explore", base)
     axes[0].axhline(2 * ref, color="grey", lw=0.8, ls=":", label=f"2x EXPLORE at n={base}")
     for ax, title, unit in zip(axes, ("time per step", "peak memory", "evaluation (e(t) + coverage)"),
                                ("ms", "MB", "s")):
@@ -177,15 +189,15 @@ def main(argv=None):
                 rows.append(run_child(kind, n, source if kind == "reuse" else None,
                                       source if kind == "explore" else Path(tmp) / f"reuse{n}.parquet"))
                 rows[-1]["again"] = again
-    base = {kind: sum(r["step_ms"] for r in rows if r["kind"] == kind and r["n"] == ns[0]) / 2
-            for kind in ("explore", "reuse")}
+    base = {kind: baseline_ms(rows, kind, ns[0]) for kind in ("explore", "reuse")}
     for r in rows:
         r["step_over_smallest_n"] = r["step_ms"] / base[r["kind"]]
     header = (f"{'run':8s} {'n':>6s} {'step ms':>8s} {'x n0':>5s} {'update':>7s} {'inverse':>8s} {'episode':>8s} "
               f"{'other':>6s} {'inv/goal':>8s} {'contact':>8s} {'salient':>7s} {'peak MB':>8s} {'eval s':>7s}")
     print("\n" + header)
     for r in rows:
-        print(f"{r['kind'] + ('*' if r['again'] else ''):8s} {r['n']:6d} {r['step_ms']:8.2f} {r['step_over_smallest_n']:5.2f} "
+        name = r["kind"] + ("*" if r["again"] else "")
+        print(f"{name:8s} {r['n']:6d} {r['step_ms']:8.2f} {r['step_over_smallest_n']:5.2f} "
               f"{r['update_ms_per_step']:7.3f} {r['inverse_ms_per_step']:8.2f} {r['episode_ms_per_step']:8.2f} "
               f"{r['other_ms_per_step']:6.2f} {r['inverse_ms_per_goal_step']:8.2f} {r['contact_episode_ms']:8.2f} "
               f"{r['salient'] / r['n']:7.2f} {r['peak_rss_mb']:8.0f} "
@@ -194,7 +206,7 @@ def main(argv=None):
     print(f"(* the n = {ns[0]} run again, last; x n0 is against the mean of the two n = {ns[0]} runs)")
     for kind in ("explore", "reuse"):
         r = [x for x in rows if x["kind"] == kind and x["n"] == top and not x["again"]][0]
-        first, last = [x["step_ms"] for x in rows if x["kind"] == kind and x["n"] == ns[0]]
+        first, last = smallest_n_ms(rows, kind, ns[0])
         print(f"{kind}: time per step at n = {top} is {r['step_over_smallest_n']:.2f}x that at n = {ns[0]} "
               f"(goal <= 2; the n = {ns[0]} run took {first:.2f} ms per step first, {last:.2f} last)")
     RESULTS.mkdir(parents=True, exist_ok=True)

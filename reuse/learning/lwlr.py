@@ -23,6 +23,7 @@ solution is used; otherwise the explicit pinv (the paper's definition) is used.
 from __future__ import annotations
 
 import numpy as np
+
 from .._extensions import load
 from ..errors import ReuseError
 

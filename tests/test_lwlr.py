@@ -90,6 +90,45 @@ def test_jacobian_matches_finite_differences(rng):
         np.testing.assert_allclose(jac, num, atol=1e-4 * max(1.0, np.abs(num).max()))
 
 
+def spelled_out_fit(model, q, with_z=False):
+    """The model's own arithmetic (same operations, same order), spelled with numpy's public
+    functions: np.argpartition, fancy indexing, ndarray.sum/max, scipy's LAPACK wrappers."""
+    from scipy.linalg import lapack
+
+    d1 = model.dim + 1
+    X1, sq = model._xay[: model.n, :d1], model._sq[: model.n]
+    v = np.concatenate(([0.0], -2.0 * q))
+    idx = np.argpartition(X1 @ v + sq, model.k - 1)[: model.k] if model.n > model.k else np.arange(model.n)
+    rows = model._xay[idx]
+    xa, diff = rows[:, :d1], rows[:, 1:d1] - q
+    d2 = np.einsum("ij,ij->i", diff, diff)
+    sigma = np.sqrt(d2).sum() / d2.size
+    w = np.exp(d2 * (-1.0 / (sigma * sigma)))
+    ab = xa.T @ (rows * w[:, None])
+    a, b = ab[:, :d1], ab[:, d1:]
+    if with_z:  # the Jacobian's solve: [1, q] as a first right-hand side
+        b = np.column_stack([np.concatenate(([1.0], q)), b])
+    c, info = lapack.dpotrf(a, lower=0, clean=0)
+    if info == 0:
+        rc, info2 = lapack.dpocon(c, a.sum(0).max())
+        if info2 == 0 and rc > 1e-10:
+            return lapack.dpotrs(c, b)[0]
+    return np.linalg.pinv(a) @ b
+
+
+@pytest.mark.parametrize("n", [20, 300, 1000])
+def test_hot_path_is_its_spelled_out_arithmetic_bit_for_bit(rng, n):
+    # 20 points: the pinv path; clustered commands (as goal babbling makes them): both paths
+    b, X, Y = _data(rng, n)
+    X[n // 2:] = X[0] + (X[n // 2:] - X[0]) * 1e-3
+    model = LWLRForwardModel(b).fit(X, Y)
+    for q in np.vstack([rng.uniform(0, 1, size=(20, 26)), model.X_normalised[:20] + 1e-4]):
+        beta = spelled_out_fit(model, q)
+        assert np.array_equal(model.predict_normalised(q), beta[0] + q @ beta[1:])
+        beta = spelled_out_fit(model, q, with_z=True)[:, 1:]
+        assert np.array_equal(model.predict_with_jacobian(q)[0], beta[0] + q @ beta[1:])
+
+
 def test_k_and_bad_input(rng):
     b, X, Y = _data(rng, 10)
     assert LWLRForwardModel(b).k == 53

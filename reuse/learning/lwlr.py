@@ -30,14 +30,17 @@ from ..errors import ReuseError
 RCOND_CHOLESKY = 1e-10
 _lapack = load("scipy.linalg._flapack")  # scipy.linalg.lapack's routines, without scipy.linalg
 _dpotrf, _dpocon, _dpotrs = _lapack.dpotrf, _lapack.dpocon, _lapack.dpotrs
+# The hot path calls ufunc reductions and array methods directly: ndarray.sum, .max and
+# np.argpartition add a Python-level wrapper (about 1-4 us a call) to the same computation.
+_add, _maximum = np.add.reduce, np.maximum.reduce
 
 
 def _solve_psd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """pinv(a) @ b for the symmetric PSD normal matrix a (entries >= 0, see below)."""
-    c, info = _dpotrf(a, lower=0, clean=0)
+    c, info = _dpotrf(a, 0, 0)  # upper, no clean
     if info == 0:
         # a = Xa^T W Xa with Xa >= 0 and W > 0, so its 1-norm is its largest column sum
-        rc, info2 = _dpocon(c, a.sum(0).max())
+        rc, info2 = _dpocon(c, _maximum(_add(a, 0)))
         if info2 == 0 and rc > RCOND_CHOLESKY:
             x, info3 = _dpotrs(c, b)
             if info3 == 0:
@@ -142,7 +145,7 @@ class LWLRForwardModel:
         np.multiply(qn, -2.0, out=v[1:])
         d2 = self._xay[:n, : self.dim + 1] @ v
         d2 += self._sq[:n]
-        return np.argpartition(d2, self.k - 1)[: self.k]
+        return d2.argpartition(self.k - 1)[: self.k]
 
     def _fit_at(self, qn: np.ndarray, with_z: bool):
         """The local affine fit at normalised query qn (the hot path: kept to few numpy calls).
@@ -154,12 +157,12 @@ class LWLRForwardModel:
             raise ReuseError("LWLR has no observations; call fit or update first")
         idx = self._neighbours(qn)
         d1 = self.dim + 1
-        rows = self._xay[idx]  # (k, d + 1 + p): [1, x, y] in one gather
+        rows = self._xay.take(idx, 0)  # (k, d + 1 + p): [1, x, y] in one gather
         xa = rows[:, :d1]
         diff = rows[:, 1:d1] - qn
         d2 = np.einsum("ij,ij->i", diff, diff)
         dist = np.sqrt(d2)
-        sigma = dist.sum() / dist.size
+        sigma = _add(dist) / dist.size
         w = np.exp(d2 * (-1.0 / (sigma * sigma))) if sigma > 0 else np.ones_like(d2)
         ab = xa.T @ (rows * w[:, None])  # [A | B] = Xa^T W [Xa | Y], one product
         p = rows.shape[1] - d1

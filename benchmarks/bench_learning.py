@@ -1,6 +1,6 @@
 """Learning timings and results, each beside its baseline measured in the same run.
 
-    python benchmarks/bench_learning.py [--stages inverse,reuse,error] [--seeds 10] [--quick]
+    python benchmarks/bench_learning.py [--stages inverse,reuse,error] [--seeds 10] [--quick] [--against REV]
 
 inverse  At n = 1000 observations of a real cube EXPLORE run: median time per goal and reach
          error on the real scene (execute the inferred command) for
@@ -11,6 +11,9 @@ inverse  At n = 1000 observations of a real cube EXPLORE run: median time per go
            fd         finite-difference gradients, norm objective (original setup), fast LWLR,
            reference  finite differences, norm, plain reference LWLR (full sort, explicit pinv),
          over the same goals: half uniform in S, half in salient cells (the goal-babbling mix).
+         --against REV: the package default ("fast") also on reuse/learning/lwlr.py as it was at
+         git revision REV, goal by goal, alternating (both see the same machine load), and
+         whether both infer the same commands bit for bit.
 reuse    One whole 1000-step REUSE run cube -> ball (the package default parameters), against
          the baseline of executing the same 1000 commands only.
 error    Over --seeds repetitions: the mean e(t) for t in 100..300 with and without reuse, for
@@ -51,6 +54,8 @@ from reuse.salience import salient  # noqa: E402
 from reuse.task import load_tasks  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from revision import module_at  # noqa: E402
 
 
 class PlainLWLR:
@@ -86,7 +91,34 @@ def source_run(tasks, seed, out_dir, task="cube", n=1000):
     return path
 
 
-def bench_inverse(tasks, out_dir, n_goals):
+def inverse_side_by_side(X, Y, goals, rev: str, repeat: int = 3) -> dict:
+    """CPU per goal of the package default inverse on today's LWLR and on lwlr.py at `rev`."""
+    bounds = SimEnvironment(load_tasks()["cube"]).motor_bounds
+    here = LBFGSBInverse(LWLRForwardModel(bounds).fit(X, Y)).infer_normalised
+    there = LBFGSBInverse(module_at(rev, "reuse/learning/lwlr.py").LWLRForwardModel(bounds).fit(X, Y)).infer_normalised
+    t_here, t_there, same = [], [], True
+    for g in goals:
+        best_here = best_there = np.inf
+        for _ in range(repeat):
+            t0 = time.process_time()
+            a = here(g)
+            t1 = time.process_time()
+            b = there(g)
+            t2 = time.process_time()
+            best_here, best_there = min(best_here, t1 - t0), min(best_there, t2 - t1)
+        same &= bool(np.array_equal(a, b))
+        t_here.append(best_here)
+        t_there.append(best_there)
+    out = {"revision": rev, "goals": len(goals), "median_ms_per_goal": 1e3 * float(np.median(t_here)),
+           "median_ms_per_goal_at_revision": 1e3 * float(np.median(t_there)),
+           "summed_ratio_to_revision": float(sum(t_here) / sum(t_there)), "same_commands": same}
+    print(f"inverse fast vs lwlr.py at {rev}: median {out['median_ms_per_goal']:.2f} against "
+          f"{out['median_ms_per_goal_at_revision']:.2f} ms/goal, summed ratio {out['summed_ratio_to_revision']:.2f}; "
+          f"same commands bit for bit: {same}", flush=True)
+    return out
+
+
+def bench_inverse(tasks, out_dir, n_goals, against=None):
     run = read_run(source_run(tasks, 0, out_dir))
     X, Y = run.columns["commands"], run.columns["effects"]
     env = SimEnvironment(tasks["cube"])
@@ -99,6 +131,8 @@ def bench_inverse(tasks, out_dir, n_goals):
     half = n_goals // 2
     goals = [np.array([*rng.uniform(S[:2, 0], S[:2, 1]), 1.0]) for _ in range(half)]
     goals += [np.array([*grid.sample(rng, cells[rng.integers(len(cells))]), 1.0]) for _ in range(n_goals - half)]
+    if against:
+        return inverse_side_by_side(X, Y, goals, against)
     plain = PlainLWLR(Xn, Y, model.k)
     variants = {
         "nn-start": lambda g: Xn[nearest_effect_index(Y, g)].copy(),
@@ -220,6 +254,8 @@ def main(argv=None):
     ap.add_argument("--cache", default=str(RESULTS / "learning_runs"),
                     help="folder for the run files the stages share (reused when present)")
     ap.add_argument("--quick", action="store_true", help="fewer goals and seeds (smoke run)")
+    ap.add_argument("--against", metavar="REV", default=None,
+                    help="inverse stage: only the package default, beside lwlr.py at git revision REV")
     args = ap.parse_args(argv)
     if args.quick:
         args.goals, args.seeds = 10, 2
@@ -230,7 +266,8 @@ def main(argv=None):
     report_path = RESULTS / "bench_learning.json"
     report = json.loads(report_path.read_text()) if report_path.exists() else {}
     if "inverse" in stages:
-        report["inverse"] = bench_inverse(tasks, out_dir, args.goals)
+        key = "inverse_vs_revision" if args.against else "inverse"
+        report[key] = bench_inverse(tasks, out_dir, args.goals, args.against)
     if "reuse" in stages:
         report["reuse_run"] = bench_reuse(tasks, out_dir)
     if "error" in stages:

@@ -16,10 +16,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 import time
-import types
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +25,9 @@ import numpy as np
 from reuse import dmp
 from reuse.environment import SimEnvironment, marker_path
 from reuse.task import load_tasks
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from revision import module_at  # noqa: E402
 
 
 def median_ms(fn, items, repeat=3):
@@ -41,23 +42,11 @@ def median_ms(fn, items, repeat=3):
     return 1e3 * float(np.median(times))
 
 
-def scene_module_at(rev: str) -> types.ModuleType:
-    """reuse/scene.py at git revision `rev`, as a module of the reuse package."""
-    repo = Path(__file__).resolve().parent.parent
-    src = subprocess.run(["git", "-C", str(repo), "show", f"{rev}:reuse/scene.py"], capture_output=True,
-                         text=True, check=True).stdout
-    module = types.ModuleType(f"reuse._scene_at_{rev.replace('~', '_').replace('^', '_')}")
-    module.__package__ = "reuse"
-    sys.modules[module.__name__] = module  # dataclasses look their module up
-    exec(compile(src, f"{rev}:reuse/scene.py", "exec"), module.__dict__)
-    return module
-
-
 def side_by_side(task, commands, rev: str, repeat: int = 3) -> dict:
     """Contact episodes on today's scene and on the scene at `rev`, alternating, best of `repeat`."""
     from reuse.scene import Scene
 
-    other = scene_module_at(rev).Scene(task)
+    other = module_at(rev, "reuse/scene.py").Scene(task)
     here = Scene(task)
     paths = [marker_path(x) for x in commands]
     t_here, t_other, same = [], [], True

@@ -24,19 +24,27 @@ def is_int(value) -> bool:
 TYPES = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(), "string": pa.string()}
 
 
+def null_mask(col) -> np.ndarray:
+    """Per-row null flags. Not `col.is_null()`: that loads pyarrow.compute, about 60 ms in each
+    stage process that reads a file."""
+    if col.null_count == 0:
+        return np.zeros(len(col), dtype=bool)
+    return np.fromiter((v is None for v in col.to_pylist()), dtype=bool, count=len(col))
+
+
 def column(path, table: pa.Table, name: str, kind: str, nullable: bool = False) -> np.ndarray:
     if name not in table.column_names:
         raise RunFileError(f"{path}: column '{name}' is missing (expected {TYPES[kind]})")
     col = table.column(name)
     if col.type != TYPES[kind]:
         raise RunFileError(f"{path}: column '{name}' has type {col.type}, expected {TYPES[kind]}")
-    nulls = col.is_null()
+    nulls = null_mask(col)
     if not nullable and col.null_count:
-        row = int(np.flatnonzero(nulls.to_numpy(zero_copy_only=False))[0])
+        row = int(np.flatnonzero(nulls)[0])
         raise RunFileError(f"{path}: column '{name}' row {row} is null, expected a value")
     if kind == "float":
         values = col.to_numpy(zero_copy_only=False).astype(float)  # nulls -> NaN
-        bad = ~np.isfinite(values) & ~nulls.to_numpy(zero_copy_only=False)
+        bad = ~np.isfinite(values) & ~nulls
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
             raise RunFileError(f"{path}: column '{name}' row {row} is {values[row]}, expected a finite number")

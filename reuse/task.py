@@ -11,8 +11,6 @@ import math
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
-import yaml
-
 from .errors import ConfigError
 
 DEFAULT_TASKS_FILE = Path(__file__).resolve().parent.parent / "config" / "tasks.yaml"
@@ -147,6 +145,8 @@ def _physics(data, where) -> Physics:
 
 def load_tasks(path: str | Path | None = None) -> dict[str, Task]:
     """All tasks of a tasks file (default `config/tasks.yaml`), validated."""
+    import yaml  # here: the workflow's stage processes get their task as JSON and never load YAML
+
     path = Path(path) if path is not None else DEFAULT_TASKS_FILE
     try:
         raw = yaml.safe_load(path.read_text())

@@ -1,7 +1,8 @@
 """What a stage process imports. A run process loads scipy's compiled modules on their own
 (reuse._extensions): episodes and inverse queries work without scipy.linalg's or
 scipy.optimize's __init__, and a later import of those packages uses the very modules already
-loaded. Reading a stage file does not import pyarrow.dataset."""
+loaded. Reading a stage file does not import pyarrow.dataset, and an evaluation process loads
+neither pyarrow.compute nor YAML."""
 
 import os
 import subprocess
@@ -54,6 +55,17 @@ assert "pyarrow.dataset" not in sys.modules
 """
 
 
+EVALUATE = """
+import sys
+from reuse.cli import main
+
+code = main(["evaluate", "--task", sys.argv[1], "--run", sys.argv[2], "--out", sys.argv[3]])
+assert code in (0, None), code
+extra = [m for m in ("pyarrow.compute", "yaml", "pyarrow.dataset") if m in sys.modules]
+assert not extra, extra
+"""
+
+
 def _python(code, *args):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env, cwd=ROOT)
@@ -66,3 +78,12 @@ def test_a_run_needs_neither_scipy_linalg_nor_scipy_optimize():
 
 def test_reading_a_stage_file_needs_no_pyarrow_dataset(tmp_path):
     _python(READ, str(tmp_path / "t.parquet"))
+
+
+def test_an_evaluation_loads_no_pyarrow_compute_or_yaml(tmp_path):
+    from reuse.task import resolve_task
+
+    run, task = tmp_path / "run.parquet", resolve_task("cube").to_json()  # the workflow passes JSON
+    _python("import sys; from reuse.cli import main; sys.exit(main(sys.argv[1:]))", "explore", "--task", task,
+            "--seed", "0", "--n", "30", "--k-boot", "30", "--out", str(run))
+    _python(EVALUATE, task, str(run), str(tmp_path / "evaluation.parquet"))

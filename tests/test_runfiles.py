@@ -231,3 +231,11 @@ def test_evaluation_round_trip(tmp_path):
     e = rf.read_evaluation(path)
     assert e.columns["t"].tolist() == [1, 2] and e.columns["test_goals"].tolist() == goals
     assert pq.read_table(path).column_names == ["t", "error_mean", "error_median", "coverage_mm2"]
+
+
+@pytest.mark.parametrize("chunks", [[[1.0, 2.0]], [[1.0, None], [None, 4.0, None]], [[None], []], [[]]])
+def test_null_mask_is_pyarrows_is_null(chunks):
+    from reuse.runcheck import null_mask
+
+    col = pa.chunked_array(chunks, pa.float64())
+    assert null_mask(col).tolist() == col.is_null().to_pylist()

@@ -55,7 +55,7 @@ from reuse.task import load_tasks  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from revision import module_at  # noqa: E402
+from revision import alternate, module_at  # noqa: E402
 
 
 class PlainLWLR:
@@ -91,24 +91,13 @@ def source_run(tasks, seed, out_dir, task="cube", n=1000):
     return path
 
 
-def inverse_side_by_side(X, Y, goals, rev: str, repeat: int = 3) -> dict:
-    """CPU per goal of the package default inverse on today's LWLR and on lwlr.py at `rev`."""
-    bounds = SimEnvironment(load_tasks()["cube"]).motor_bounds
-    here = LBFGSBInverse(LWLRForwardModel(bounds).fit(X, Y)).infer_normalised
-    there = LBFGSBInverse(module_at(rev, "reuse/learning/lwlr.py").LWLRForwardModel(bounds).fit(X, Y)).infer_normalised
-    t_here, t_there, same = [], [], True
-    for g in goals:
-        best_here = best_there = np.inf
-        for _ in range(repeat):
-            t0 = time.process_time()
-            a = here(g)
-            t1 = time.process_time()
-            b = there(g)
-            t2 = time.process_time()
-            best_here, best_there = min(best_here, t1 - t0), min(best_there, t2 - t1)
-        same &= bool(np.array_equal(a, b))
-        t_here.append(best_here)
-        t_there.append(best_there)
+def inverse_side_by_side(model, X, Y, goals, rev: str, repeat: int = 3) -> dict:
+    """CPU per goal of the package default inverse on today's LWLR `model` (fitted on X, Y) and
+    on lwlr.py at `rev`, fitted on the same observations."""
+    other = module_at(rev, "reuse/learning/lwlr.py").LWLRForwardModel(model.bounds).fit(X, Y)
+    t_here, t_there, results = alternate(LBFGSBInverse(model).infer_normalised,
+                                         LBFGSBInverse(other).infer_normalised, goals, repeat, time.process_time)
+    same = all(np.array_equal(a, b) for a, b in results)
     out = {"revision": rev, "goals": len(goals), "median_ms_per_goal": 1e3 * float(np.median(t_here)),
            "median_ms_per_goal_at_revision": 1e3 * float(np.median(t_there)),
            "summed_ratio_to_revision": float(sum(t_here) / sum(t_there)), "same_commands": same}
@@ -132,7 +121,7 @@ def bench_inverse(tasks, out_dir, n_goals, against=None):
     goals = [np.array([*rng.uniform(S[:2, 0], S[:2, 1]), 1.0]) for _ in range(half)]
     goals += [np.array([*grid.sample(rng, cells[rng.integers(len(cells))]), 1.0]) for _ in range(n_goals - half)]
     if against:
-        return inverse_side_by_side(X, Y, goals, against)
+        return inverse_side_by_side(model, X, Y, goals, against)
     plain = PlainLWLR(Xn, Y, model.k)
     variants = {
         "nn-start": lambda g: Xn[nearest_effect_index(Y, g)].copy(),

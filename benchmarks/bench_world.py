@@ -27,7 +27,7 @@ from reuse.environment import SimEnvironment, marker_path
 from reuse.task import load_tasks
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from revision import module_at  # noqa: E402
+from revision import alternate, module_at  # noqa: E402
 
 
 def median_ms(fn, items, repeat=3):
@@ -49,19 +49,9 @@ def side_by_side(task, commands, rev: str, repeat: int = 3) -> dict:
     other = module_at(rev, "reuse/scene.py").Scene(task)
     here = Scene(task)
     paths = [marker_path(x) for x in commands]
-    t_here, t_other, same = [], [], True
-    for t, _, m, _ in paths:
-        best_here = best_other = np.inf
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            a = here.run(t, m)
-            t1 = time.perf_counter()
-            b = other.run(t, m)
-            t2 = time.perf_counter()
-            best_here, best_other = min(best_here, t1 - t0), min(best_other, t2 - t1)
-        same &= bool(np.array_equal(a.effect, b.effect))
-        t_here.append(best_here)
-        t_other.append(best_other)
+    t_here, t_other, results = alternate(lambda p: here.run(p[0], p[2]), lambda p: other.run(p[0], p[2]), paths,
+                                         repeat)
+    same = all(np.array_equal(a.effect, b.effect) for a, b in results)
     here_ms, other_ms = 1e3 * float(np.median(t_here)), 1e3 * float(np.median(t_other))
     return {"revision": rev, "episodes": len(paths), "scene_run_ms": here_ms, "scene_run_at_revision_ms": other_ms,
             "ratio_to_revision": here_ms / other_ms, "summed_ratio_to_revision": float(sum(t_here) / sum(t_other)),

@@ -87,4 +87,3 @@ def test_a_negative_zero_start_is_clipped_as_scipy_does():
     assert got.x.tobytes() == ref.x.tobytes()
     with pytest.raises(ValueError, match="maxls"):
         lbfgsb.minimize_box(flat, start, 0.0, 1.0, 500, 1e-5, 1e-3, 0)
-

@@ -5,7 +5,7 @@ import pytest
 
 from reuse import dmp
 from reuse.errors import ReuseError
-from reuse.learning.lwlr import LWLRForwardModel
+from reuse.learning.lwlr import LWLRForwardModel, _pinv
 
 
 def reference_lwlr(Xn, Y, q, k):
@@ -127,6 +127,23 @@ def test_hot_path_is_its_spelled_out_arithmetic_bit_for_bit(rng, n):
         assert np.array_equal(model.predict_normalised(q), beta[0] + q @ beta[1:])
         beta = spelled_out_fit(model, q, with_z=True)[:, 1:]
         assert np.array_equal(model.predict_with_jacobian(q)[0], beta[0] + q @ beta[1:])
+
+
+def test_pinv_is_numpys_bit_for_bit(rng):
+    # normal matrices as the LWLR builds them (column of ones, clustered or rank-deficient
+    # commands), taken as the strided slice the hot path passes; and the degenerate ones
+    cases = [np.zeros((27, 27)), np.eye(27), np.full((27, 27), 3.0)]
+    for m in (5, 20, 27, 53, 53, 53):
+        for scale in (1.0, 1e-3, 1e-8):
+            xa = np.column_stack([np.ones(m), rng.uniform(0, 1, size=(m, 26))])
+            xa[m // 2:, 1:] = xa[0, 1:] + (xa[m // 2:, 1:] - xa[0, 1:]) * scale
+            w = np.exp(-rng.uniform(0, 2, size=m))
+            ab = xa.T @ (np.column_stack([xa, rng.normal(size=(m, 3))]) * w[:, None])
+            cases.append(ab[:, :27])
+    for a in cases:
+        assert np.array_equal(_pinv(a), np.linalg.pinv(a))
+    with pytest.raises(np.linalg.LinAlgError):
+        _pinv(np.full((27, 27), np.nan))
 
 
 def test_k_and_bad_input(rng):

@@ -33,6 +33,25 @@ _dpotrf, _dpocon, _dpotrs = _lapack.dpotrf, _lapack.dpocon, _lapack.dpotrs
 # The hot path calls ufunc reductions and array methods directly: ndarray.sum, .max and
 # np.argpartition add a Python-level wrapper (about 1-4 us a call) to the same computation.
 _add, _maximum = np.add.reduce, np.maximum.reduce
+# np.linalg.pinv's own steps, without its wrapper (about 20 us of its 140 on a 27 x 27 matrix):
+# the same LAPACK SVD (the gufunc np.linalg.svd calls for full_matrices=False), the same
+# cut-off at 1e-15 of the largest singular value, the same products (tested bit for bit).
+_svd_s = getattr(getattr(np.linalg, "_umath_linalg", None), "svd_s", None)
+_PINV_RCOND = 1e-15
+
+
+def _pinv(a: np.ndarray) -> np.ndarray:
+    """np.linalg.pinv(a) of a real square matrix, bit for bit."""
+    if _svd_s is None:  # pragma: no cover - a numpy without the gufunc
+        return np.linalg.pinv(a)
+    with np.errstate(invalid="ignore"):  # numpy flags a failed SVD as invalid: it raises below
+        u, s, vt = _svd_s(a)
+    if not s[0] == s[0]:  # the SVD did not converge (NaN): numpy's pinv raises its LinAlgError
+        return np.linalg.pinv(a)
+    large = s > _PINV_RCOND * _maximum(s)
+    np.divide(1.0, s, where=large, out=s)
+    s[~large] = 0.0
+    return vt.T @ (s[:, None] * u.T)
 
 
 def _solve_psd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -45,7 +64,7 @@ def _solve_psd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
             x, info3 = _dpotrs(c, b)
             if info3 == 0:
                 return x
-    return np.linalg.pinv(a) @ b
+    return _pinv(a) @ b
 
 
 class LWLRForwardModel:

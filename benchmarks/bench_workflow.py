@@ -13,6 +13,9 @@ measures:
   the job started), and the shares of that CPU that went to process start-up, imports, Parquet
   I/O, episodes (DMP, arm, pybullet), the inverse model, the evaluation and the rest (from the
   package's opt-in accounting, REUSE_PROFILE_DIR, see reuse/profiling.py);
+- the floor: the CPU of episodes, the inverse and the evaluation (the computation the results
+  are made of) divided by the cores, the wall time a run would take with no start-up, no
+  Parquet I/O, no scheduler and no idle core;
 - the Snakemake scheduler's own CPU (its process, children excluded);
 - the no-op `snakemake -n` on the up-to-date tree, beside the bare `snakemake --version`, and
   once more with SLURM client tools on PATH whose controller never answers (a fake scontrol);
@@ -48,6 +51,9 @@ REPO = Path(__file__).resolve().parent.parent
 RESULTS = REPO / "benchmarks" / "results"
 RECORDER = Path(__file__).resolve().parent / "cpu_record"
 CATEGORIES = ("startup", "imports", "parquet_io", "episode", "inverse", "evaluation", "other")
+# The work the results themselves are made of: with no start-up, no I/O, no scheduler and the
+# cores never idle, a run still takes this CPU divided by the cores.
+COMPUTE = ("episode", "inverse", "evaluation")
 
 
 def run(cmd, cwd, env=None):
@@ -172,7 +178,9 @@ def measure(tree: Path, wd: Path, configs: list, jobs: int) -> dict:
         slurm_env = {**quiet_env, "PATH": os.pathsep.join([fake, os.environ.get("PATH", "")])}
         noop_slurm, _ = run(snakemake_cmd(tree, wd, "-n", configs=configs), wd, env=slurm_env)
     claims = json.loads((wd / "data/plots/claims.json").read_text())
+    compute = sum(r["split_s"][k] for r in rules.values() for k in COMPUTE) if profiles else None
     return {"tree": str(tree), "all_wall_s": wall, "cpu_s_jobs": sum(r["cpu_s"] for r in jobs_records),
+            "cpu_s_compute": compute, "compute_floor_s": compute / jobs if compute is not None else None,
             "cpu_s_scheduler": scheduler["cpu_s"] if scheduler else None,
             "cpu_s_jobs_without_output_argument": unmatched,
             "profiled_processes": len(profiles), "noop_dry_run_s": statistics.median(noop),
@@ -230,10 +238,15 @@ def print_report(result: dict):
     else:
         print(f"; {now['all_wall_s'] / result['baseline_single_explore_s']:.1f} x one EXPLORE run alone "
               f"({result['baseline_single_explore_s']:.1f} s)")
-    for key, what in (("cpu_s_jobs", "CPU of the jobs"), ("cpu_s_scheduler", "CPU of the Snakemake scheduler"),
+    for key, what in (("cpu_s_jobs", "CPU of the jobs"),
+                      ("cpu_s_compute", "... episodes, inverse, evaluation"),
+                      ("compute_floor_s", f"... / {result['jobs']} cores: the floor (wall)"),
+                      ("cpu_s_scheduler", "CPU of the Snakemake scheduler"),
                       ("noop_dry_run_s", "no-op snakemake -n (wall)"),
                       ("noop_dry_run_with_slurm_clients_s", "... with a silent scontrol on PATH")):
-        extra = f"   {label}: {base[key]:.1f} s ({_ratio(now[key], base[key])})" if base and base[key] else ""
+        if now.get(key) is None:
+            continue
+        extra = f"   {label}: {base[key]:.1f} s ({_ratio(now[key], base[key])})" if base and base.get(key) else ""
         print(f"{what:34s} {now[key]:8.1f} s{extra}")
     print(f"{'snakemake --version (wall)':34s} {result['snakemake_startup_s']:8.2f} s")
     print(f"SLURM executor plugin installed in this environment: {result['slurm_plugin_installed']} "

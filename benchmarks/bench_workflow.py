@@ -4,6 +4,8 @@
     python benchmarks/bench_workflow.py --baseline-rev REV       # ... beside the same run at git REV
     python benchmarks/bench_workflow.py --baseline-rev REV --baseline-paths reuse/scene.py ...
                                                                  # ... beside HEAD with those files at REV
+    python benchmarks/bench_workflow.py --baseline-rev HEAD --configfile FILE
+                                                                 # a config choice beside the default
     python benchmarks/bench_workflow.py --tiny                   # config/tiny.yaml, to check the script
 
 Each run starts from an empty working directory (a copy of config/), like a fresh clone, and
@@ -269,6 +271,9 @@ def print_report(result: dict):
     if base:  # a baseline revision from before the claim rows has none: then they differ
         same = base["claims"].get("rows") == claims["rows"] and base["claims"]["counts"] == claims["counts"]
         print(f"  same claim rows and counts as {label}: {same}")
+        verdicts = [(r["id"], r["subject"], r["status"]) for r in claims["rows"]]
+        base_verdicts = [(r["id"], r["subject"], r["status"]) for r in base["claims"].get("rows", [])]
+        print(f"  same verdicts (which claims hold) as {label}: {verdicts == base_verdicts}")
     print("\nsalient / total per strategy (pooled over repetitions):")
     for name, per in claims["counts"].items():
         cells = ", ".join(f"{s} {v['salient']}/{v['total']} ({100 * v['rate']:.1f} %)" for s, v in per.items())
@@ -282,6 +287,9 @@ def main(argv=None):
                     help="also measure the tree of this git revision, first, as the baseline")
     ap.add_argument("--baseline-paths", nargs="+", metavar="PATH", default=(),
                     help="with --baseline-rev: the baseline is HEAD with only these paths as at REV")
+    ap.add_argument("--configfile", nargs="+", type=Path, default=(), metavar="FILE",
+                    help="extra config files for the measured run, not the baseline: with --baseline-rev "
+                         "HEAD, a config choice beside the default")
     ap.add_argument("-j", "--jobs", type=int, default=2, help="snakemake -j (default 2)")
     ap.add_argument("--workdir", type=Path, default=None, help="working folder (default under benchmarks/results)")
     args = ap.parse_args(argv)
@@ -292,7 +300,11 @@ def main(argv=None):
     configs = ["config/tiny.yaml"] if args.tiny else []
     result = {"config": "tiny" if args.tiny else "default", "jobs": args.jobs, "cpu_count": os.cpu_count(),
               "load_average_1min_before": os.getloadavg()[0], "baseline_rev": args.baseline_rev,
-              "baseline_paths": list(args.baseline_paths)}
+              "baseline_paths": list(args.baseline_paths),
+              "configfiles": [str(f) for f in args.configfile]}
+    for f in args.configfile:
+        if not f.is_file():
+            sys.exit(f"--configfile {f}: no such file, expected a config file to merge over the default")
     if args.baseline_rev:
         with tempfile.TemporaryDirectory(prefix="reuse-baseline-") as tmp:
             tree = export_tree(args.baseline_rev, Path(tmp), args.baseline_paths)
@@ -305,7 +317,8 @@ def main(argv=None):
         result["baseline_single_explore_s"] = baseline_explore(root / "single", n)
         print(f"  {result['baseline_single_explore_s']:.1f} s", flush=True)
     print(f"snakemake -j{args.jobs} all ...", flush=True)
-    result["current"] = measure(REPO, root / "current", configs, args.jobs)
+    result["current"] = measure(REPO, root / "current", configs + [str(f.resolve()) for f in args.configfile],
+                                args.jobs)
     print(f"  {result['current']['all_wall_s']:.1f} s", flush=True)
     result["snakemake_startup_s"] = statistics.median(
         run([sys.executable, "-m", "snakemake", "--version"], root)[0] for _ in range(3))

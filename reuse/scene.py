@@ -14,34 +14,21 @@ before.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from ._bullet import pb, physics_client
 
+from .episode import MM, Episode, SceneResult
 from .task import Task
 
-MM = 1e-3
 # Collision groups: the object collides with the marker and the static arena; nothing else.
 OBJECT_GROUP, MARKER_GROUP, STATIC_GROUP = 0b001, 0b010, 0b100
 # Beyond pybullet's contact breaking threshold (20 mm) and AABB margins: no manifold can exist.
 REACH_MARGIN_MM = 30.0
 WALL_THICKNESS_MM = 20.0
-WAKE_MARGIN_MM = 2.0
 SETTLE_TIME_S = 1.0
 PARKED_MM = (0.0, 0.0, -10000.0)  # far below the table, out of every body's reach
 PARKED = tuple(v * MM for v in PARKED_MM)
 NULL_EFFECT = np.zeros(3)
-
-
-@dataclass
-class SceneResult:
-    effect: np.ndarray  # (dx, dy, saliency), mm
-    touched: bool
-    first_contact_time_s: float | None
-    physics_steps: int  # steps actually simulated
-    object_mm: np.ndarray | None = None  # (T, 3) at the input sample times, when recorded
-    object_quat: np.ndarray | None = None  # (T, 4) xyzw, when recorded (for rendering)
 
 
 def object_bounding_radius_mm(task: Task) -> float:
@@ -150,9 +137,14 @@ class Scene:
         ts = time_s[0] + np.arange(n) * dt
         return np.stack([np.interp(ts, time_s, marker_mm[:, k]) for k in range(3)], axis=1)
 
+    @staticmethod
+    def _dist2(path: np.ndarray, obj) -> np.ndarray:
+        """Per point of `path`: squared distance (mm^2) to an object resting at `obj`."""
+        return np.sum((path - np.asarray(obj)) ** 2, axis=1)
+
     def _near(self, path: np.ndarray, obj: np.ndarray) -> np.ndarray:
         """Per point of `path`: is the marker within reach of an object resting at `obj`?"""
-        return np.sum((path - obj) ** 2, axis=1) < self.reach_mm ** 2
+        return self._dist2(path, obj) < self.reach_mm ** 2
 
     def can_touch(self, time_s, marker_mm) -> bool:
         """The prefilter: does the marker ever come within reach of the resting object?"""
@@ -188,9 +180,10 @@ class Scene:
         if prefilter and self._surely_out_of_reach(marker_mm):
             return self._null_result(len(time_s), record)
         path = self.physics_path(time_s, marker_mm)
-        if prefilter and not self._near(path[1:], self.start_mm).any():
+        d2 = self._dist2(path[1:], self.start_mm)
+        if prefilter and not (d2 < self.reach_mm ** 2).any():
             return self._null_result(len(time_s), record)
-        ep = Episode(self, time_s, path, record)
+        ep = Episode(self, time_s, path, record, d2)
         i = ep.next_approach(0) if early_stop else 0
         if i is None:  # the marker never comes close enough to wake the object
             return self._null_result(len(time_s), record)
@@ -207,7 +200,7 @@ class Scene:
         pb.removeBody(self.marker, physicsClientId=self.client)
         self._add_movers((self.start_mm, self.start_quat))
 
-    def _contact_phase(self, ep: "Episode", i: int, until_rest: bool) -> int:
+    def _contact_phase(self, ep: Episode, i: int, until_rest: bool) -> int:
         """Simulate from step i (the marker within wake distance of a resting object, or any
         step in full physics) until the rest rule puts the object to sleep (`until_rest`) or
         the path ends; returns the next step to consider. Each step: the marker follows the
@@ -219,10 +212,13 @@ class Scene:
         get_vel, get_pose, contacts = pb.getBaseVelocity, pb.getBasePositionAndOrientation, pb.getContactPoints
         identity, zero = (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
         reach2, wake2, rest = self.reach_mm ** 2, ep.wake2, ep.rest_rule
-        first, targets, velocity, ahead = ep.marker_lists(i)
         ox, oy, oz = ep.object_mm
         n = ep.n_steps
+        first = end = i
         while i < n:
+            if i == end:  # the next stretch of the path as plain floats
+                first, (targets, velocity, ahead) = i, ep.marker_lists(i)
+                end = min(i + ep.chunk, n)
             k = 3 * (i - first)
             px, py, pz = ahead[k:k + 3]
             d2 = (px - ox) ** 2 + (py - oy) ** 2 + (pz - oz) ** 2
@@ -264,120 +260,6 @@ class Scene:
             if ep.record:
                 ep.keep(i)
         return i
-
-
-class RestRule:
-    """The rest rule (part of the scene model): an awake object slower than rest_speed_mm_s and
-    rest_spin_rad_s for rest_time_s, with the marker out of reach all that time, is put to sleep."""
-
-    def __init__(self, physics):
-        self.speed2 = (physics.rest_speed_mm_s * MM) ** 2
-        self.spin2 = physics.rest_spin_rad_s ** 2
-        self.steps = max(1, int(round(physics.rest_time_s / physics.time_step_s)))
-        self.still = 0
-
-    def restart(self):
-        self.still = 0
-
-    def at_rest(self, velocity, spin) -> bool:
-        """One step's linear velocity (m/s) and spin (rad/s), the marker out of reach: is the
-        object at rest now? (A step with the marker within reach restarts the count.)"""
-        v, w = velocity, spin
-        if v[0] ** 2 + v[1] ** 2 + v[2] ** 2 < self.speed2 and w[0] ** 2 + w[1] ** 2 + w[2] ** 2 < self.spin2:
-            self.still += 1
-        else:
-            self.still = 0
-        return self.still >= self.steps
-
-
-class Episode:
-    """What one episode knows: the marker path at the physics rate, the object's pose and
-    state (resting or awake), the first touch, and the per-step recording when asked."""
-
-    def __init__(self, scene: Scene, time_s: np.ndarray, path: np.ndarray, record: bool):
-        self.scene = scene
-        self.time_s, self.path = time_s, path
-        self.n_steps = n = path.shape[0] - 1
-        self.dt = dt = scene.task.physics.time_step_s
-        steps = np.diff(path, axis=0)
-        # Wake only when a touch is possible within one step: a woken, untouched object would
-        # otherwise pick up solver drift.
-        step_mm = np.sqrt(np.sum(steps ** 2, axis=1))
-        self.wake2 = (scene.touch_mm + step_mm.max(initial=0.0) + WAKE_MARGIN_MM) ** 2
-        self._steps = steps
-        self._lists = None
-        self.rest_rule = RestRule(scene.task.physics)
-        self.object_mm = tuple(scene.start_mm.tolist())
-        self.quat = scene.start_quat
-        self.resting, self.parked = True, True  # asleep at the start pose; marker parked
-        self.touched, self.first_contact, self.stepped = False, None, 0
-        self._near = self._wakeable = None
-        self.record = record
-        self.trace = np.empty((n + 1, 3)) if record else None
-        self.quats = np.empty((n + 1, 4)) if record else None
-        self.kept = 0  # recording filled up to this index
-        if record:
-            self.trace[0], self.quats[0] = scene.start_mm, scene.start_quat
-
-    def next_approach(self, i: int) -> int | None:
-        """The early stop: the step >= i from which the object must be simulated (None: never
-        again). That is the start of the marker's last approach within reach before the next
-        step at which it can wake the resting object. Every step before it changes nothing:
-        the object sleeps, the marker was parked when the object fell asleep, and a pass within
-        reach that ends out of reach without waking the object leaves no trace (tested against
-        full physics)."""
-        if self._near is None:
-            obj = np.asarray(self.object_mm)
-            d2 = np.sum((self.path[1:] - obj) ** 2, axis=1)
-            self._near, self._wakeable = d2 < self.scene.reach_mm ** 2, d2 < self.wake2
-        later = np.flatnonzero(self._wakeable[i:])
-        if later.size == 0:
-            return None
-        wake = i + int(later[0])
-        away = np.flatnonzero(~self._near[i:wake])
-        start = i + int(away[-1]) + 1 if away.size else i
-        self.keep(start)
-        return start
-
-    def marker_lists(self, first: int) -> tuple[int, list, list, list]:
-        """(first step, targets m, velocities m/s, positions mm): flat lists from step `first`
-        on, built once, when the episode needs physics (later calls never ask for earlier
-        steps). Plain Python floats in the loop: numpy scalar arithmetic costs more than the
-        physics; nested tolist() of 2400 rows costs more than the stepping it serves."""
-        if self._lists is None:
-            ahead = self.path[1 + first:]
-            self._lists = (first, (ahead * MM).ravel().tolist(),
-                           (self._steps[first:] * (MM / self.dt)).ravel().tolist(), ahead.ravel().tolist())
-        return self._lists
-
-    def fall_asleep(self):
-        self.resting = True
-        self._near = None  # the object rests somewhere else now
-
-    def touch(self, i: int):
-        self.touched, self.first_contact = True, (i + 1) * self.dt + self.time_s[0]
-
-    def keep(self, i: int):
-        """Record the object's pose at every sample index up to i."""
-        if self.record and i > self.kept:
-            self.trace[self.kept + 1:i + 1], self.quats[self.kept + 1:i + 1] = self.object_mm, self.quat
-            self.kept = i
-
-    def result(self) -> SceneResult:
-        scene = self.scene
-        start = scene.start_mm
-        self.keep(self.n_steps)
-        if not self.touched:  # an untouched object has not moved: no solver drift counts as an effect
-            obj = start.copy()
-            if self.record:
-                self.trace[:], self.quats[:] = obj, scene.start_quat
-        else:
-            obj = np.array(self.object_mm)
-        effect = np.array([obj[0] - start[0], obj[1] - start[1], float(self.touched)])
-        if not self.record:
-            return SceneResult(effect, self.touched, self.first_contact, self.stepped)
-        idx = np.minimum(np.round((self.time_s - self.time_s[0]) / self.dt).astype(int), self.n_steps)
-        return SceneResult(effect, self.touched, self.first_contact, self.stepped, self.trace[idx], self.quats[idx])
 
 
 _SCENES: dict[str, Scene] = {}

@@ -10,7 +10,8 @@ import pytest
 from reuse import errors
 from reuse import scene as scene_module
 from reuse.environment import SimEnvironment, marker_path
-from reuse.scene import Episode, RestRule, Scene, run_marker_path
+from reuse.episode import MARKER_CHUNK, Episode, RestRule
+from reuse.scene import Scene, run_marker_path
 from reuse.task import Task, load_tasks, resolve_task
 from tests.conftest import random_commands
 
@@ -194,6 +195,64 @@ def test_renderer_takes_no_part_in_the_physics(tasks, rng, monkeypatch, name):
     assert touched > 5
     fast.close()
     kept.close()
+
+
+@pytest.mark.parametrize("name", ["cube", "ball"])
+def test_marker_path_a_stretch_at_a_time_is_the_whole_path_at_once(tasks, rng, monkeypatch, name):
+    """The contact loop converts the marker path to floats a stretch at a time: stretches of 1
+    and 7 steps, the default, and the whole path at once give the same effects, first contacts,
+    physics steps and recordings, bit for bit, with the early stop and in full physics."""
+    scene = Scene(tasks[name])
+    paths = [marker_path(x)[::2] for x in random_commands(rng, 120)]
+    paths = [p for p in paths if scene.can_touch(*p)][:12]
+    assert len(paths) >= 6
+
+    def runs(chunk):
+        monkeypatch.setattr(Episode, "chunk", chunk)
+        out = []
+        for early_stop in (True, False):
+            for time_s, path in paths:
+                r = scene.run(time_s, path, early_stop=early_stop, record=True)
+                out.append((r.effect.tobytes(), r.first_contact_time_s, r.physics_steps,
+                            r.object_mm.tobytes(), r.object_quat.tobytes()))
+        return out
+
+    whole = runs(10 ** 6)
+    assert sum(e[1] is not None for e in whole) >= 4
+    for chunk in (1, 7, MARKER_CHUNK):
+        assert runs(chunk) == whole, chunk
+    scene.close()
+
+
+# (dx, dy, first contact time) of the first three touching commands of one random draw, as
+# float.hex, taken from the scene as it was when they were recorded: a change to the scene's
+# arithmetic shows here even where all its modes still agree with one another. A deliberate
+# change of the physics (tasks.yaml) changes them: record the new values with the change.
+RECORDED_EFFECTS = {
+    "cube": [
+        ("-0x1.5991b1170c7e0p+2", "0x1.06f213cacda09p+3", "0x1.2555555555555p+0"),
+        ("0x1.a9292e2dd8f40p+3", "0x1.8e8418f839801p-2", "0x1.ddddddddddddep-2"),
+        ("0x1.0d19850635000p-4", "0x1.6c21ca5de57dbp-3", "0x1.5dddddddddddep-2"),
+    ],
+    "ball": [
+        ("-0x1.7320f11624400p+0", "0x1.2e57f498518d0p+1", "0x1.2dddddddddddep+0"),
+        ("0x1.52b3f6400b560p+4", "0x1.3ee35b10d5fcdp+2", "0x1.e666666666666p-2"),
+        ("-0x1.fec2b3c252580p+2", "0x1.1bce9be31cf3ep-3", "0x1.3555555555555p-1"),
+    ],
+}
+
+
+@pytest.mark.parametrize("name", ["cube", "ball"])
+def test_effects_are_the_recorded_ones_bit_for_bit(tasks, name):
+    env = SimEnvironment(tasks[name])
+    got = []
+    for x in random_commands(np.random.default_rng(5), 400):
+        r = env.execute(x, record=True)
+        if r.effect[2]:
+            got.append((r.effect[0].hex(), r.effect[1].hex(), float(r.recording.first_contact_time_s).hex()))
+        if len(got) == 3:
+            break
+    assert got == [tuple(t) for t in RECORDED_EFFECTS[name]]
 
 
 def test_replay_runs_the_same_scene_code(tasks, rng):

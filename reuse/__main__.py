@@ -1,5 +1,5 @@
-import sys
+"""`python -m reuse`: the command line, ended without the interpreter's teardown."""
 
-from .cli import main
+from .cli import exit_now, main
 
-sys.exit(main())
+exit_now(main())

@@ -1,5 +1,18 @@
-"""`python -m reuse`: the command line, ended without the interpreter's teardown."""
+"""`python -m reuse`: the command line, through the workflow's fork server when there is one
+(reuse/forkserver.py), ended without the interpreter's teardown."""
 
-from .cli import exit_now, main
+import os
+
+_server = os.environ.get("REUSE_FORKSERVER")
+if _server and _server != "off":
+    import sys
+
+    from .forkserver import request
+
+    _status = request(_server, sys.argv)
+    if _status is not None:
+        os._exit(_status)  # the forked command flushed and closed what it wrote
+
+from .cli import exit_now, main  # noqa: E402
 
 exit_now(main())

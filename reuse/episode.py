@@ -5,12 +5,8 @@ marker path and the object, the rest rule that puts the object to sleep, and the
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from .scene import Scene
 
 MM = 1e-3
 WAKE_MARGIN_MM = 2.0
@@ -57,7 +53,7 @@ class Episode:
 
     chunk = MARKER_CHUNK
 
-    def __init__(self, scene: Scene, time_s: np.ndarray, path: np.ndarray, record: bool,
+    def __init__(self, scene, time_s: np.ndarray, path: np.ndarray, record: bool,
                  start_dist2: np.ndarray | None = None):
         self.scene = scene
         self.time_s, self.path = time_s, path

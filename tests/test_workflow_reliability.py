@@ -40,8 +40,7 @@ def test_sigkill_mid_run_then_rerun_finishes(tmp_path):
         assert proc.poll() is None, "snakemake ended before the kill"
         assert time.monotonic() < deadline
         time.sleep(0.05)
-    time.sleep(0.5)
-    os.killpg(proc.pid, signal.SIGKILL)
+    os.killpg(proc.pid, signal.SIGKILL)  # at once: a forked command (reuse/forkserver.py) ends in well under 1 s
     proc.wait()
     assert not (wd / "data/plots/fig5_error.png").exists()
     assert _check_parquet(wd) >= 3  # what exists is whole

@@ -2,13 +2,12 @@
 (reuse/forkserver.py), ended without the interpreter's teardown."""
 
 import os
+import sys
 
-_server = os.environ.get("REUSE_FORKSERVER")
-if _server and _server != "off":
-    import sys
+from .forkserver import ENV, OFF, request
 
-    from .forkserver import request
-
+_server = os.environ.get(ENV)
+if _server and _server != OFF:
     _status = request(_server, sys.argv)
     if _status is not None:
         os._exit(_status)  # the forked command flushed and closed what it wrote

@@ -103,7 +103,7 @@ class Episode:
         self._near, self._wakeable = d2 < self.scene.reach_mm ** 2, d2 < self.wake2
 
     def marker_lists(self, first: int) -> tuple[list, list, list]:
-        """(targets m, velocities m/s, positions mm) of steps first .. first + MARKER_CHUNK - 1
+        """(targets m, velocities m/s, positions mm) of steps first .. first + self.chunk - 1
         as flat lists. Plain Python floats in the loop: numpy scalar arithmetic costs more than
         the physics. A stretch at a time: a contact phase simulates a few hundred of a path's
         2400 steps, and converting the whole rest of the path cost more than the stepping."""

@@ -10,7 +10,8 @@ own, so the same output bytes (tests/test_forkserver.py and the workflow tests c
 
 What keeps it safe:
 - the server serves only while every module file of the package it loaded is unchanged
-  (size, mtime); otherwise it answers "stale" and exits, and the job runs the command itself;
+  (size, mtime); otherwise it answers "stale" (the job runs the command itself), takes no
+  more commands, and exits once those it runs have ended;
 - a job that reaches no server runs the command itself;
 - a job that dies (Snakemake cancelling it) takes its forked command with it;
 - the server exits when the process that started it is gone, and it never builds a scene or
@@ -22,10 +23,8 @@ every job as a process of its own.
 
 from __future__ import annotations
 
-import json
 import os
 import signal
-import socket
 import struct
 import sys
 
@@ -36,7 +35,7 @@ _STARTED, _STALE = b"S", b"X"
 _STATUS = struct.Struct("!i")
 
 
-def _recv_exact(conn: socket.socket, n: int) -> bytes:
+def _recv_exact(conn, n: int) -> bytes:
     data = b""
     while len(data) < n:
         chunk = conn.recv(n - len(data))
@@ -50,6 +49,9 @@ def _recv_exact(conn: socket.socket, n: int) -> bytes:
 def request(path: str, argv: list[str]) -> int | None:
     """Run `argv` through the server at `path`: its exit status, or None when the server did
     not take the command (not there, or stale), so the caller runs it itself."""
+    import json
+    import socket  # here: every `python -m reuse` imports this module, served or not
+
     try:
         conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         conn.connect(path)
@@ -142,8 +144,11 @@ def _child(inherited: list, fds: list[int], job: dict) -> None:
         os._exit(status if isinstance(status, int) else 1)
 
 
-def _accept(listener: socket.socket):
+def _accept(listener):
     """One job's request: (connection, its standard streams, the job), read whole."""
+    import json
+    import socket
+
     conn, _ = listener.accept()
     msg, fds, _, _ = socket.recv_fds(conn, 1 << 16, 3)
     (size,) = _HEADER.unpack(msg[:_HEADER.size])
@@ -156,6 +161,7 @@ def _accept(listener: socket.socket):
 def serve(path: str, parent: int) -> None:
     """Serve commands on the socket `path` while the process `parent` lives."""
     import selectors
+    import socket
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the forked commands themselves
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # `stop`: a normal exit, exit handlers included
@@ -167,7 +173,7 @@ def serve(path: str, parent: int) -> None:
     listener.listen(16)
     selector = selectors.DefaultSelector()
     selector.register(listener, selectors.EVENT_READ)
-    running: dict[int, socket.socket] = {}  # forked command -> its job's connection
+    running: dict = {}  # forked command (pid) -> its job's connection
     accepting = True
     while (accepting or running) and os.getppid() == parent:
         for key, _ in selector.select(timeout=0.1):

@@ -8,7 +8,7 @@ min_version("9.0")
 
 
 include: "workflow/rules/common.smk"
-include: "workflow/rules/forkserver.smk"
+include: "workflow/rules/hooks.smk"
 include: "workflow/rules/explore.smk"
 include: "workflow/rules/transfer.smk"
 include: "workflow/rules/reuse.smk"

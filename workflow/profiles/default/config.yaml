@@ -14,6 +14,6 @@ scheduler: greedy
 # Snakemake's default limit (100 jobs per second) also makes the scheduler re-evaluate every
 # second, statting every input of every ready job each time: over a long run that cost more CPU
 # than all the evaluations. Per 5 s, it re-evaluates every 5 s (a finished job still wakes it at
-# once; 500 jobs per 5 s never limits a 2-core run). Its timer also holds the process up to one
-# timespan at exit, which is why the span is not longer.
+# once; 500 jobs per 5 s never limits a 2-core run). Its timer would also hold the process up to
+# one timespan at exit: the workflow's hooks cancel it (reuse/workflow/timers.py).
 max-jobs-per-timespan: "500/5s"

@@ -4,13 +4,13 @@
 import os
 import sys
 
-from .forkserver import ENV, OFF, request
+from .forkserver import ENV, OFF, leave, request
 
 _server = os.environ.get(ENV)
 if _server and _server != OFF:
     _status = request(_server, sys.argv)
     if _status is not None:
-        os._exit(_status)  # the forked command flushed and closed what it wrote
+        leave(_status)  # the forked command flushed and closed what it wrote
 
 from .cli import exit_now, main  # noqa: E402
 

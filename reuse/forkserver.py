@@ -17,6 +17,11 @@ What keeps it safe:
 - the server exits when the process that started it is gone, and it never builds a scene or
   touches a generator before it forks: a forked command starts from what a fresh one has.
 
+Snakemake `script:` jobs (the figures) are served too: the adapter's first call,
+`serve_script()`, hands the job's generated script file to the server, and the fork runs that
+very file as `python FILE` would. The server imports the plotting stack (matplotlib, seaborn,
+pandas, scipy.stats: about 2 CPU-s a process) at the first such job.
+
 REUSE_FORKSERVER names the server's socket; set it to "off" before starting Snakemake to run
 every job as a process of its own.
 """
@@ -33,6 +38,7 @@ OFF = "off"
 _HEADER = struct.Struct("!Q")  # payload length
 _STARTED, _STALE = b"S", b"X"
 _STATUS = struct.Struct("!i")
+_served_script = False  # set in a fork that runs a script: the script's own call returns
 
 
 def _recv_exact(conn, n: int) -> bytes:
@@ -46,9 +52,10 @@ def _recv_exact(conn, n: int) -> bytes:
 
 
 # -- the job's side -----------------------------------------------------------------------
-def request(path: str, argv: list[str]) -> int | None:
-    """Run `argv` through the server at `path`: its exit status, or None when the server did
-    not take the command (not there, or stale), so the caller runs it itself."""
+def request(path: str, argv: list[str], script: bool = False) -> int | None:
+    """Run `argv` through the server at `path` (a `python -m reuse` command line, or with
+    `script` a `python FILE ...` one): its exit status, or None when the server did not take
+    the command (not there, or stale), so the caller runs it itself."""
     import json
     import socket  # here: every `python -m reuse` imports this module, served or not
 
@@ -58,7 +65,8 @@ def request(path: str, argv: list[str]) -> int | None:
     except OSError:
         return None
     with conn:
-        payload = json.dumps({"argv": argv, "cwd": os.getcwd(), "env": dict(os.environ)}).encode()
+        job = {"argv": argv, "cwd": os.getcwd(), "env": dict(os.environ), "script": script}
+        payload = json.dumps(job).encode()
         try:
             socket.send_fds(conn, [_HEADER.pack(len(payload)) + payload], [0, 1, 2])
             answer = _recv_exact(conn, 1)
@@ -72,6 +80,27 @@ def request(path: str, argv: list[str]) -> int | None:
             print("error: the fork server stopped while it ran this command", file=sys.stderr)
             return 1
         return status
+
+
+def serve_script() -> None:
+    """First call of a workflow script (`script:` job): run this process's script file in a
+    fork of the server and exit with its status; return, and the script runs here, when there
+    is no server, it is stale, or this already is the served fork."""
+    path = os.environ.get(ENV)
+    if _served_script or not path or path == OFF:
+        return
+    status = request(path, sys.argv, script=True)
+    if status is not None:
+        leave(status)
+
+
+def leave(status: int) -> None:
+    """End a job whose command the server ran: its exit handlers run (so it is counted where
+    processes are), none of the interpreter's teardown."""
+    import atexit
+
+    atexit._run_exitfuncs()
+    os._exit(status)
 
 
 # -- the server's side --------------------------------------------------------------------
@@ -114,6 +143,33 @@ def preload() -> None:
     arm.tip_path(q, rate_hz=dmp.DEFAULT_DMP.rate_hz)
 
 
+def preload_scripts() -> None:
+    """Import what the workflow's scripts import: Snakemake's (the script preamble unpickles
+    the job's `snakemake` object) and the whole plotting stack. Nothing is drawn."""
+    import snakemake.iocontainers  # noqa: F401
+    import snakemake.logging  # noqa: F401
+
+    from .plots import claims, data, experiments, experiments_results, figures, results, style, workflow  # noqa: F401
+
+
+def _run_script(argv: list[str]) -> int:
+    """`python FILE ARGS` in this process: FILE runs as __main__, its folder first on sys.path."""
+    import runpy
+    import traceback
+
+    global _served_script
+    _served_script = True
+    sys.path[0] = os.path.dirname(os.path.abspath(argv[0]))
+    try:
+        runpy.run_path(argv[0], run_name="__main__")
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    except BaseException:
+        traceback.print_exc()  # to the script's sys.stderr, as the interpreter would
+        return 1
+    return 0
+
+
 def _child(inherited: list, fds: list[int], job: dict) -> None:
     """In the forked process: become the job's command and exit with its status."""
     status = 1
@@ -131,10 +187,13 @@ def _child(inherited: list, fds: list[int], job: dict) -> None:
         sys.argv = list(job["argv"])
         from .cli import exit_now, main
 
-        try:
-            status = main(sys.argv[1:])
-        except SystemExit as exc:  # argparse's usage errors and --help
-            status = exc.code if isinstance(exc.code, int) else 1
+        if job.get("script"):
+            status = _run_script(sys.argv)
+        else:
+            try:
+                status = main(sys.argv[1:])
+            except SystemExit as exc:  # argparse's usage errors and --help
+                status = exc.code if isinstance(exc.code, int) else 1
         exit_now(status)
     except BaseException:  # pragma: no cover - a command's own errors end in main
         import traceback
@@ -174,7 +233,7 @@ def serve(path: str, parent: int) -> None:
     selector = selectors.DefaultSelector()
     selector.register(listener, selectors.EVENT_READ)
     running: dict = {}  # forked command (pid) -> its job's connection
-    accepting = True
+    accepting, scripts_loaded = True, False
     while (accepting or running) and os.getppid() == parent:
         for key, _ in selector.select(timeout=0.1):
             if key.fileobj is listener:
@@ -189,6 +248,9 @@ def serve(path: str, parent: int) -> None:
                     os.unlink(path)
                     accepting = False  # the commands running go on to their end
                     continue
+                if job.get("script") and not scripts_loaded:
+                    preload_scripts()
+                    snapshot, scripts_loaded = _package_files(), True
                 sys.stdout.flush()
                 sys.stderr.flush()
                 pid = os.fork()
@@ -276,4 +338,6 @@ class ForkServer:
 
 
 if __name__ == "__main__":
-    serve(sys.argv[1], int(sys.argv[2]))
+    from reuse.forkserver import serve as _serve  # the module a served script's call sees
+
+    _serve(sys.argv[1], int(sys.argv[2]))

@@ -1,5 +1,6 @@
 """The workflow's fork server (reuse/forkserver.py): a served command is the command, bit for bit."""
 
+import json
 import os
 import shutil
 import signal
@@ -88,6 +89,44 @@ def test_the_command_runs_in_a_fork_of_the_server_and_dies_with_its_job(server, 
         time.sleep(0.05)
     assert not _children(proc.pid), "the command outlived its job"
     assert not (tmp_path / "long.parquet").exists()
+
+
+SCRIPT = """import json, os, sys
+
+from reuse.forkserver import serve_script
+
+serve_script()
+sys.stderr = open(snakemake.log[0], "w")
+with open(snakemake.output[0], "w") as f:
+    json.dump({"ppid": os.getppid(), "word": snakemake.params.word, "file": __file__}, f)
+if snakemake.params.word == "fail":
+    raise ValueError("a bad word")
+"""
+SNAKEFILE = """rule:
+    name: "{name}"
+    output: "{name}.json"
+    params: word="{word}"
+    log: "{name}.log"
+    script: "job.py"
+"""
+
+
+def test_a_script_job_runs_in_a_fork_of_the_server_as_the_script(server, tmp_path):
+    path, proc = server
+    (tmp_path / "job.py").write_text(SCRIPT)
+    (tmp_path / "Snakefile").write_text(SNAKEFILE.format(name="good", word="hello")
+                                        + SNAKEFILE.format(name="bad", word="fail"))
+    env = {**os.environ, forkserver.ENV: path}
+    good = subprocess.run([sys.executable, "-m", "snakemake", "-j1", "good.json"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True)
+    assert good.returncode == 0, good.stderr[-2000:]
+    out = json.loads((tmp_path / "good.json").read_text())
+    assert out["ppid"] == proc.pid, "the script did not run in the server's fork"
+    assert out["word"] == "hello" and out["file"] == str(tmp_path / "job.py")
+    bad = subprocess.run([sys.executable, "-m", "snakemake", "-j1", "bad.json"], cwd=tmp_path, env=env,
+                         capture_output=True, text=True)
+    assert bad.returncode != 0  # the script's error fails the job, its traceback in the job's log
+    assert "ValueError: a bad word" in (tmp_path / "bad.log").read_text()
 
 
 def test_no_server_or_a_changed_package_runs_the_command_itself(tmp_path, monkeypatch):

@@ -104,9 +104,13 @@ class Scene:
 
     def _add_movers(self, start=None):
         """Create the object (at `start` = (position mm, quaternion), asleep; or at its nominal
-        pose, awake, to settle) and the marker. Episodes re-create both, because bodies that
-        lived through an episode keep Bullet contact caches (restoreState does not reset them)
-        and effects then depended on the episode before."""
+        pose, awake, to settle) and the marker, parked."""
+        self._add_object(start)
+        self.marker = self._body(self._marker_shape, 0, PARKED_MM, MARKER_GROUP, OBJECT_GROUP)
+        if start is not None:
+            self._sleep()
+
+    def _add_object(self, start=None):
         t, c = self.task, self.client
         ph = t.physics
         x, y = t.position_mm
@@ -118,9 +122,6 @@ class Scene:
                           rollingFriction=ph.rolling_friction, spinningFriction=ph.spinning_friction,
                           restitution=ph.restitution, sleepThreshold=ph.sleep_threshold, frictionAnchor=0,
                           activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING, physicsClientId=c)
-        self.marker = self._body(self._marker_shape, 0, PARKED_MM, MARKER_GROUP, OBJECT_GROUP)
-        if start is not None:
-            self._sleep()
 
     # -- queries ------------------------------------------------------------------------
     def _sleep(self):
@@ -195,10 +196,21 @@ class Scene:
         return ep.result()
 
     def _rebuild(self):
-        """Fresh object (asleep at the start pose) and marker: no contact cache survives."""
-        pb.removeBody(self.object, physicsClientId=self.client)
-        pb.removeBody(self.marker, physicsClientId=self.client)
-        self._add_movers((self.start_mm, self.start_quat))
+        """A fresh object, asleep at the start pose, and the marker parked and put back into the
+        world: no contact cache survives. Bodies that lived through an episode keep Bullet's
+        contact caches (restoreState does not reset them), and effects then depended on the
+        episode before. Removing the object drops its manifolds and pairs; setting the marker's
+        collision filter again takes it out of the world and adds it back, which drops its own.
+        The marker is not created anew (pybullet serialises every body it creates, about
+        0.1 ms): the effects are those of a fresh marker, bit for bit (tested; a reused object
+        is not the same: its effects differ)."""
+        c = self.client
+        pb.removeBody(self.object, physicsClientId=c)
+        self._add_object((self.start_mm, self.start_quat))
+        pb.setCollisionFilterGroupMask(self.marker, -1, MARKER_GROUP, OBJECT_GROUP, physicsClientId=c)
+        pb.resetBasePositionAndOrientation(self.marker, PARKED, (0.0, 0.0, 0.0, 1.0), physicsClientId=c)
+        pb.resetBaseVelocity(self.marker, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), physicsClientId=c)
+        self._sleep()
 
     def _contact_phase(self, ep: Episode, i: int, until_rest: bool) -> int:
         """Simulate from step i (the marker within wake distance of a resting object, or any

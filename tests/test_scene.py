@@ -197,6 +197,31 @@ def test_renderer_takes_no_part_in_the_physics(tasks, rng, monkeypatch, name):
     kept.close()
 
 
+def _rebuild_both_fresh(scene):
+    """The rebuild with a marker created anew as well, the reference for the one that re-adds it."""
+    scene_module.pb.removeBody(scene.object, physicsClientId=scene.client)
+    scene_module.pb.removeBody(scene.marker, physicsClientId=scene.client)
+    scene._add_movers((scene.start_mm, scene.start_quat))
+
+
+@pytest.mark.parametrize("name", ["cube", "ball"])
+def test_a_marker_put_back_into_the_world_is_a_fresh_marker(tasks, rng, monkeypatch, name):
+    """Episodes create the object anew but only re-add the marker to the world: episode after
+    episode, the effects and physics steps equal those of a marker created for each, bit for bit."""
+    kept = Scene(tasks[name])
+    fresh = Scene(tasks[name])
+    monkeypatch.setattr(fresh, "_rebuild", lambda: _rebuild_both_fresh(fresh))
+    touched = 0
+    for x in random_commands(rng, 300):
+        time_s, _, path, _ = marker_path(x)
+        got, ref = kept.run(time_s, path), fresh.run(time_s, path)
+        assert got.effect.tobytes() == ref.effect.tobytes() and got.physics_steps == ref.physics_steps
+        touched += int(ref.effect[2])
+    assert touched > 10
+    kept.close()
+    fresh.close()
+
+
 @pytest.mark.parametrize("name", ["cube", "ball"])
 def test_marker_path_a_stretch_at_a_time_is_the_whole_path_at_once(tasks, rng, monkeypatch, name):
     """The contact loop converts the marker path to floats a stretch at a time: stretches of 1

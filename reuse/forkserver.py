@@ -28,6 +28,7 @@ every job as a process of its own.
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import struct
@@ -225,6 +226,7 @@ def serve(path: str, parent: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the forked commands themselves
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # `stop`: a normal exit, exit handlers included
     preload()
+    gc.freeze()  # the forks' collections skip what was preloaded: no scan, no copy of its pages
     snapshot = _package_files()
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     listener.bind(path + ".tmp")
@@ -250,6 +252,7 @@ def serve(path: str, parent: int) -> None:
                     continue
                 if job.get("script") and not scripts_loaded:
                     preload_scripts()
+                    gc.freeze()
                     snapshot, scripts_loaded = _package_files(), True
                 sys.stdout.flush()
                 sys.stderr.flush()

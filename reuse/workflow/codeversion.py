@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 from pathlib import Path
 
@@ -43,9 +44,15 @@ def _module_file(repo: Path, name: str) -> Path | None:
 
 def imports(name: str, path: Path) -> set[str]:
     """Names of the `reuse` modules a module imports (absolute or relative, any depth)."""
-    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    return set(_imports(name, path.name == "__init__.py", str(path), path.read_text()))
+
+
+@functools.lru_cache(maxsize=512)
+def _imports(name: str, is_package: bool, path: str, text: str) -> frozenset[str]:
+    """By the module's text: the stages share most of their modules."""
+    package = name if is_package else name.rpartition(".")[0]
     found = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    for node in ast.walk(ast.parse(text, path)):
         if isinstance(node, ast.Import):
             found.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -57,7 +64,7 @@ def imports(name: str, path: Path) -> set[str]:
                 target = node.module or ""
             found.add(target)
             found.update(f"{target}.{a.name}" for a in node.names)  # `from pkg import submodule`
-    return {m for m in found if m == "reuse" or m.startswith("reuse.")}
+    return frozenset(m for m in found if m == "reuse" or m.startswith("reuse."))
 
 
 def module_closure(repo: Path, names, files=()) -> list[str]:

@@ -224,7 +224,13 @@ def _key(path) -> str:
 
 
 def schema() -> dict:
-    return yaml.safe_load(SCHEMA_FILE.read_text())
+    """The config schema, a copy of its own for each caller (a parse reads it several times)."""
+    return copy.deepcopy(_parsed_schema(SCHEMA_FILE.read_text()))
+
+
+@functools.lru_cache(maxsize=4)
+def _parsed_schema(text: str) -> dict:
+    return yaml.safe_load(text)
 
 
 def _finite(value, path, sources) -> None:

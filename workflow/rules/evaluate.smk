@@ -8,6 +8,7 @@ rule evaluate_explore:
         evaluation=L.evaluate("explore", "{task}", "{rep}"),
     log:
         L.log_of(L.evaluate("explore", "{task}", "{rep}")),
+    priority: 3
     conda:
         "../envs/reuse.yaml"
     params:

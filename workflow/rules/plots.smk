@@ -9,6 +9,7 @@ rule fig4_command:
         command=L.fig4_file("command.json"),
     log:
         L.log("plots", "fig4_command"),
+    priority: 3
     conda:
         "../envs/reuse.yaml"
     params:
@@ -25,6 +26,7 @@ rule fig4_episode:
         effect=L.fig4_file("effect.json"),
     log:
         L.log("plots", "fig4_episode"),
+    priority: 3
     conda:
         "../envs/reuse.yaml"
     params:
@@ -46,6 +48,7 @@ rule fig4:
         ),
     log:
         L.log("plots", "fig4"),
+    priority: 3
     conda:
         "../envs/reuse.yaml"
     params:
@@ -105,6 +108,7 @@ rule fig7:
         **E.figure_outputs(report, "fig7_end_positions", "fig7", "Fig. 7 end positions"),
     log:
         L.log("plots", "fig7"),
+    priority: 3
     conda:
         "../envs/reuse.yaml"
     params:

@@ -186,15 +186,21 @@ def test_renderer_takes_no_part_in_the_physics(tasks, rng, monkeypatch, name):
     load = scene_module.pb.loadPlugin  # the built-in renderer's id, or -1 once it is unloaded
     assert load("tinyRendererPlugin", physicsClientId=fast.client) < 0
     assert load("tinyRendererPlugin", physicsClientId=kept.client) >= 0
+    assert _same_episodes(fast, kept, random_commands(rng, 200)) > 5
+
+
+def _same_episodes(scene, reference, commands) -> int:
+    """Run the commands through both scenes, episode after episode; assert the same effect bytes
+    and physics steps; close both; return how many touched."""
     touched = 0
-    for x in random_commands(rng, 200):
+    for x in commands:
         time_s, _, path, _ = marker_path(x)
-        got, ref = fast.run(time_s, path), kept.run(time_s, path)
+        got, ref = scene.run(time_s, path), reference.run(time_s, path)
         assert got.effect.tobytes() == ref.effect.tobytes() and got.physics_steps == ref.physics_steps
         touched += int(ref.effect[2])
-    assert touched > 5
-    fast.close()
-    kept.close()
+    scene.close()
+    reference.close()
+    return touched
 
 
 def _rebuild_both_fresh(scene):
@@ -211,15 +217,7 @@ def test_a_marker_put_back_into_the_world_is_a_fresh_marker(tasks, rng, monkeypa
     kept = Scene(tasks[name])
     fresh = Scene(tasks[name])
     monkeypatch.setattr(fresh, "_rebuild", lambda: _rebuild_both_fresh(fresh))
-    touched = 0
-    for x in random_commands(rng, 300):
-        time_s, _, path, _ = marker_path(x)
-        got, ref = kept.run(time_s, path), fresh.run(time_s, path)
-        assert got.effect.tobytes() == ref.effect.tobytes() and got.physics_steps == ref.physics_steps
-        touched += int(ref.effect[2])
-    assert touched > 10
-    kept.close()
-    fresh.close()
+    assert _same_episodes(kept, fresh, random_commands(rng, 300)) > 10
 
 
 @pytest.mark.parametrize("name", ["cube", "ball"])

@@ -36,14 +36,17 @@ def test_sigkill_mid_run_then_rerun_finishes(tmp_path):
                             start_new_session=True)
     deadline = time.monotonic() + 300
     running = wd / "data/logs/reuse/cube-ball/rep0.log"
-    while not running.exists():  # the reuse job has started: explorations and bins are done
+    while not running.exists():  # the reuse job has started: its exploration and bins are done
         assert proc.poll() is None, "snakemake ended before the kill"
         assert time.monotonic() < deadline
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)  # at once: a forked command (reuse/forkserver.py) ends in well under 1 s
     proc.wait()
     assert not (wd / "data/plots/fig5_error.png").exists()
-    assert _check_parquet(wd) >= 3  # what exists is whole
+    # what exists is whole: at least the reuse job's inputs; the other exploration (ball), run
+    # beside them, may or may not have ended by then
+    assert (wd / "data/explore/cube/rep0.parquet").exists() and (wd / "data/transfer/cube/rep0.parquet").exists()
+    assert _check_parquet(wd) >= 2
     assert not (wd / "data/reuse/cube-ball/rep0.parquet").exists()  # the killed job left no output
 
     snakemake(wd, "--unlock")  # the killed run's lock (the documented recovery step)

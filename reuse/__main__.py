@@ -4,14 +4,15 @@
 import os
 import sys
 
-from .forkserver import ENV, OFF, leave, request
+from ._exit import exit_now
+from .forkserver import ENV, OFF, request
 
 _server = os.environ.get(ENV)
 if _server and _server != OFF:
     _status = request(_server, sys.argv)
     if _status is not None:
-        leave(_status)  # the forked command flushed and closed what it wrote
+        exit_now(_status)  # the forked command flushed and closed what it wrote
 
-from .cli import exit_now, main  # noqa: E402
+from .cli import main  # noqa: E402
 
 exit_now(main())

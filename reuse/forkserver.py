@@ -34,6 +34,8 @@ import signal
 import struct
 import sys
 
+from ._exit import exit_now
+
 ENV = "REUSE_FORKSERVER"
 OFF = "off"
 _HEADER = struct.Struct("!Q")  # payload length
@@ -92,16 +94,7 @@ def serve_script() -> None:
         return
     status = request(path, sys.argv, script=True)
     if status is not None:
-        leave(status)
-
-
-def leave(status: int) -> None:
-    """End a job whose command the server ran: its exit handlers run (so it is counted where
-    processes are), none of the interpreter's teardown."""
-    import atexit
-
-    atexit._run_exitfuncs()
-    os._exit(status)
+        exit_now(status)  # the fork ran the script; this job's exit handlers still run
 
 
 # -- the server's side --------------------------------------------------------------------
@@ -186,7 +179,7 @@ def _child(inherited: list, fds: list[int], job: dict) -> None:
         os.environ.clear()
         os.environ.update(job["env"])
         sys.argv = list(job["argv"])
-        from .cli import exit_now, main
+        from .cli import main
 
         if job.get("script"):
             status = _run_script(sys.argv)

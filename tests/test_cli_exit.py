@@ -6,7 +6,7 @@ import sys
 
 
 def test_exit_now_keeps_status_output_and_exit_handlers():
-    code = ("import atexit, sys; from reuse.cli import exit_now;"
+    code = ("import atexit, sys; from reuse._exit import exit_now;"
             "atexit.register(lambda: print('handler ran', file=sys.stderr));"
             "print('x' * 100000, end='');"  # more than a pipe's buffer, still in Python's
             "exit_now(3)")

@@ -46,22 +46,5 @@ def main(argv=None) -> int:
         return 128 + getattr(exc, "signum", 2)  # the shell's status for death by that signal: 130 for SIGINT
 
 
-def exit_now(status: int) -> None:
-    """End the process with `status` once the command is done: exit handlers run (logging, the
-    profiler) and both streams are flushed, but the interpreter does not free its modules one
-    by one, which took a run process about 0.2 CPU-s (numba's above all) after every output
-    was written and closed."""
-    import atexit
-    import os
-
-    atexit._run_exitfuncs()
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):  # a closed or broken stream: nothing left to keep
-            pass
-    os._exit(status)
-
-
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

@@ -1,0 +1,21 @@
+"""Ending a `reuse` process without the interpreter's teardown (every `python -m reuse`, served
+or not, and every fork of the workflow's fork server). A small module of its own: a job whose
+command the fork server ran imports it, and nothing else of the CLI."""
+
+import atexit
+import os
+import sys
+
+
+def exit_now(status: int) -> None:
+    """End the process with `status` once the command is done: exit handlers run (logging, the
+    profiler, the benchmarks' CPU record) and both streams are flushed, but the interpreter
+    does not free its modules one by one, which took a run process about 0.2 CPU-s (numba's
+    above all) after every output was written and closed."""
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed or broken stream: nothing left to keep
+            pass
+    os._exit(status)

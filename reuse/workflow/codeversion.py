@@ -42,9 +42,9 @@ def _module_file(repo: Path, name: str) -> Path | None:
     return None
 
 
-def imports(name: str, path: Path) -> set[str]:
+def imports(name: str, path: Path) -> frozenset[str]:
     """Names of the `reuse` modules a module imports (absolute or relative, any depth)."""
-    return set(_imports(name, path.name == "__init__.py", str(path), path.read_text()))
+    return _imports(name, path.name == "__init__.py", str(path), path.read_text())
 
 
 @functools.lru_cache(maxsize=512)

@@ -1,11 +1,12 @@
-"""Snakemake's job-rate timers, cancelled once a run is over.
+"""Snakemake's job-rate timers: one pending at a time during a run, none left at its end.
 
 Every scheduling round of Snakemake (9.x) starts a `threading.Timer` of one job-rate timespan
 (`max-jobs-per-timespan`, 5 s in workflow/profiles/default) whose only work is to wake the
-scheduler again. The timers are not daemon threads, so the interpreter waits for the last one
-before it exits: up to one timespan after the last job has finished. Once the run has ended
-(the onsuccess and onerror hooks), no scheduling round follows, and cancelling the timers lets
-the process end at once.
+scheduler again, and the round it wakes starts the next: `coalesce_reevaluations` (onstart)
+keeps those chains to one. The timers are not daemon threads, so the interpreter waits for the
+last one before it exits, up to one timespan after the last job; once the run has ended (the
+onsuccess and onerror hooks) no round follows, and `cancel_pending_timers` lets the process
+end at once.
 """
 
 from __future__ import annotations

@@ -72,7 +72,7 @@ def test_stage_hash_follows_imports_not_the_cli_stage_modules(tmp_path):
     files = stage_files(REPO, "evaluate")
     assert "reuse/evaluation.py" in files and "reuse/exploration/stages.py" in files
     assert "reuse/exploration/explore.py" not in files  # the stage module's lazy imports are not followed
-    assert "reuse/cli/learning.py" not in files  # argument parsing is no part of a result
+    assert "reuse/cli/learning.py" in files  # its defaults and argument mapping are (its help texts are not)
     assert set(STAGE_MODULES) == {"explore", "transfer", "reuse", "evaluate", "episode", "plots"}
     copy = tmp_path / "repo"
     shutil.copytree(REPO / "reuse", copy / "reuse", ignore=shutil.ignore_patterns("__pycache__"))

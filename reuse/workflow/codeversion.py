@@ -1,5 +1,6 @@
 """Per-stage source hashes. A stage's hash covers the source of the `reuse` modules it imports
-(transitively), so editing an algorithm reruns that stage and, through its outputs, what follows.
+(transitively) and of the command line that runs it, so editing an algorithm, a default or the
+way an argument reaches the stage reruns that stage and, through its outputs, what follows.
 (Not the run files' `code_version`, which is the package version and git commit.)"""
 
 from __future__ import annotations
@@ -12,18 +13,27 @@ from pathlib import Path
 from ..errors import ReuseError
 
 # `closure`: modules hashed with everything they import; `files`: hashed alone (the stage
-# functions import every stage lazily, so following their imports would tie all stages together).
-# The learning CLI only parses arguments into those functions: its text (help, say) is no part
-# of a result.
+# functions import every stage lazily, and the learning CLI imports the defaults of all four
+# stages, so following their imports would tie all stages together).
+# The command line of a stage is part of it: `python -m reuse` (`__main__`, `_exit`), `reuse.cli`
+# (the parser and main), the subcommand module that turns arguments and their defaults into the
+# stage function's call, and the guards around its handler. These are hashed by their code
+# without docstrings, comments and help texts (`_cli_code`): an edit to `--help` reruns nothing.
+# Left out: the other subcommand modules, which only register their own subparsers, and the
+# modules the subcommand imports for other stages' defaults; where a default of this stage
+# comes from another module, that module is listed (TRANSFER's grid from ExplorationParams).
 _STAGES = ["reuse.exploration.stages"]
+_ENTRY = ["reuse.__main__", "reuse._exit", "reuse.cli"]
+_LEARNING_CLI = _STAGES + _ENTRY + ["reuse.cli.learning", "reuse.cli.guards"]
 STAGE_MODULES = {
-    "explore": {"closure": ["reuse.exploration.runner", "reuse.environment"], "files": _STAGES},
-    "transfer": {"closure": ["reuse.exploration.transfer", "reuse.runfiles"], "files": _STAGES},
+    "explore": {"closure": ["reuse.exploration.runner", "reuse.environment"], "files": _LEARNING_CLI},
+    "transfer": {"closure": ["reuse.exploration.transfer", "reuse.runfiles"],
+                 "files": _LEARNING_CLI + ["reuse.exploration.explore"]},
     "reuse": {"closure": ["reuse.exploration.runner", "reuse.exploration.reuse", "reuse.environment"],
-              "files": _STAGES},
-    "evaluate": {"closure": ["reuse.evaluation", "reuse.runfiles"], "files": _STAGES},
+              "files": _LEARNING_CLI},
+    "evaluate": {"closure": ["reuse.evaluation", "reuse.runfiles"], "files": _LEARNING_CLI},
     "episode": {"closure": ["reuse.environment", "reuse.trajectory", "reuse.dmp"],
-                "files": ["reuse.cli.episode", "reuse.cli", "reuse.__main__"]},
+                "files": _ENTRY + ["reuse.cli.episode"]},
     # the plot adapters too: Snakemake's code trigger sees a script's path, not its text
     "plots": {"closure": ["reuse.plots", "reuse.provenance", "reuse.trajectory"], "files": [],
               "paths": ["workflow/scripts/*.py"]},
@@ -101,10 +111,36 @@ def stage_files(repo: Path, stage: str) -> list[str]:
     return module_closure(repo, spec["closure"], spec["files"]) + extra
 
 
+_HELP_KEYWORDS = frozenset({"help", "description", "epilog"})
+
+
+def _is_cli(rel: str) -> bool:
+    return rel.startswith("reuse/cli/") or rel == "reuse/__main__.py"
+
+
+def _cli_code(rel: str, text: str) -> bytes:
+    """A command-line module's code without docstrings, comments and the help texts of its
+    parsers and options: what it does with the arguments, not what it says about them."""
+    tree = ast.parse(text, rel)
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            body[0] = ast.Pass()
+        if isinstance(node, ast.Call):
+            for kw in node.keywords:
+                if kw.arg in _HELP_KEYWORDS:
+                    kw.value = ast.Constant("")
+    return ast.dump(tree).encode()
+
+
 def stage_hash(repo: Path, stage: str) -> str:
     h = hashlib.sha256()
     for rel in stage_files(repo, stage):
-        h.update(rel.encode() + b"\0" + (repo / rel).read_bytes() + b"\0")
+        path = repo / rel
+        data = _cli_code(rel, path.read_text()) if _is_cli(rel) else path.read_bytes()
+        h.update(rel.encode() + b"\0" + data + b"\0")
     return h.hexdigest()[:16]
 
 

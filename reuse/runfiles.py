@@ -59,17 +59,29 @@ def sha256_file(path) -> str:
     return h.hexdigest()
 
 
+def _git(root: Path, *args) -> str | None:
+    """A git command's output in the source tree, None when it fails (no git, no repository).
+    No optional locks: a run must not take the index lock from someone committing."""
+    try:
+        out = subprocess.run(["git", "--no-optional-locks", "-C", str(root), *args],
+                             capture_output=True, text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
 @functools.lru_cache(maxsize=1)
 def code_version() -> str:
-    """Package version plus the git commit of the source tree when there is one."""
-    root = Path(__file__).resolve().parent.parent
-    try:
-        out = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=12", "HEAD"],
-                             capture_output=True, text=True, timeout=5)
-        commit = out.stdout.strip() if out.returncode == 0 else ""
-    except (OSError, subprocess.SubprocessError):
-        commit = ""
-    return f"{__version__}+g{commit}" if commit else __version__
+    """Package version plus the git commit of the source tree when there is one, and `.dirty`
+    when the package's files are not that commit's (modified, staged, deleted or untracked, or
+    their state unknown). A mark, not a digest of the changes: both runs of one tree record the
+    same version."""
+    package = Path(__file__).resolve().parent
+    commit = _git(package.parent, "rev-parse", "--short=12", "HEAD")
+    if not commit:
+        return __version__
+    status = _git(package.parent, "status", "--porcelain", "--", package.name)
+    return f"{__version__}+g{commit}" + ("" if status == "" else ".dirty")
 
 
 def make_metadata(schema: str, kind: str, *, task: dict | None, params: dict, seed: int | None,

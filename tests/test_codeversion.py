@@ -1,6 +1,7 @@
 """Code versions: each stage's source hash covers the command line that runs the stage (its
 help texts aside), and a run file's `code_version` marks a tree with uncommitted changes."""
 
+import os
 import shutil
 import subprocess
 import sys
@@ -63,3 +64,40 @@ def test_a_default_from_another_module_changes_the_stage_hash(tmp_path):
     before = {s: stage_hash(copy, s) for s in STAGE_MODULES}
     _edit(copy / "reuse/exploration/explore.py", "saliency_cells: int = 2", "saliency_cells: int = 3")
     assert "transfer" in _changed(copy, before)
+
+
+def _git(repo, *args):
+    return subprocess.run(["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@example.org", *args],
+                          capture_output=True, text=True, check=True).stdout.strip()
+
+
+def _version(repo):
+    """`code_version()` as a fresh process with the package of `repo` records it."""
+    out = subprocess.run([sys.executable, "-c", "from reuse.runfiles import code_version; print(code_version())"],
+                         cwd=repo, capture_output=True, text=True, timeout=60, env={"PYTHONPATH": str(repo), "PATH": os.environ["PATH"]})
+    assert out.returncode == 0, out.stderr[-2000:]
+    return out.stdout.strip()
+
+
+def test_code_version_marks_a_modified_tree_and_is_stable_for_one_tree(tmp_path):
+    repo = tmp_path / "repo"
+    shutil.copytree(REPO / "reuse", repo / "reuse", ignore=shutil.ignore_patterns("__pycache__"))
+    (repo / ".gitignore").write_text("__pycache__/\n")
+    _git(repo, "init", "-q")
+    _git(repo, "add", ".")
+    _git(repo, "commit", "-q", "-m", "clean")
+    commit = _git(repo, "rev-parse", "--short=12", "HEAD")
+    clean = _version(repo)
+    assert clean.endswith(f"+g{commit}")
+    (repo / "notes.txt").write_text("not the package\n")  # outside the package: still clean
+    assert _version(repo) == clean
+    salience = repo / "reuse/salience.py"
+    salience.write_text(salience.read_text() + "\n# an uncommitted edit\n")
+    dirty = _version(repo)
+    assert dirty == f"{clean}.dirty" and _version(repo) == dirty  # the same mark for both runs of one tree
+    _git(repo, "add", "reuse/salience.py")  # staged is not committed
+    assert _version(repo) == dirty
+    _git(repo, "commit", "-q", "-m", "edit")
+    assert _version(repo) == clean.replace(commit, _git(repo, "rev-parse", "--short=12", "HEAD"))
+    (repo / "reuse/extra.py").write_text("X = 1\n")  # a new module the package could import
+    assert _version(repo).endswith(".dirty")

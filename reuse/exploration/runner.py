@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import RunFileError
 from ..journal import Journal, check_header, journal_path, read_journal
 from ..runfiles import make_metadata, sha256_file, write_run
 from .explore import ExplorationParams, Explorer
@@ -27,6 +28,24 @@ log = logging.getLogger(__name__)
 def _plain(x):
     """JSON round trip, so tuples and numpy scalars compare like what a journal holds."""
     return json.loads(json.dumps(x))
+
+
+def _replay(jpath, records: list[dict], explorer: Explorer, n: int) -> None:
+    """Feed the journalled steps to `explorer`, refusing in one line any that is not the next
+    step of this run (line 1 is the header, so step t is on line t + 2)."""
+    if len(records) > n:
+        raise RunFileError(f"{jpath}: journal holds {len(records)} steps, more than the run's n = {n} "
+                           f"(not the journal of this run: delete it to start afresh)")
+    for line, rec in enumerate(records, 2):
+        t = rec["step"].get("t") if isinstance(rec["step"], dict) else None
+        if isinstance(t, bool) or t != explorer.t:
+            raise RunFileError(f"{jpath}: line {line} holds step t={json.dumps(t)[:40]}, expected t={explorer.t} "
+                               f"(lines out of order or repeated: delete the journal to start afresh)")
+        try:
+            explorer.observe(Step.from_json(rec["step"]))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise RunFileError(f"{jpath}: line {line} is not a step of this run "
+                               f"({type(exc).__name__}: {str(exc)[:120]})") from None
 
 
 def run_to_file(kind: str, env, params: ExplorationParams, seed: int, out, *, bins=None, inputs=(),
@@ -52,10 +71,13 @@ def run_to_file(kind: str, env, params: ExplorationParams, seed: int, out, *, bi
     if resume and jpath.exists():
         stored, records, valid = read_journal(jpath)
         check_header(jpath, stored, header)
-        for rec in records:
-            explorer.observe(Step.from_json(rec["step"]))
+        _replay(jpath, records, explorer, params.n)
         if records:
-            rng.bit_generator.state = records[-1]["rng"]
+            try:
+                rng.bit_generator.state = records[-1]["rng"]
+            except (KeyError, TypeError, ValueError):
+                raise RunFileError(f"{jpath}: line {len(records) + 1} field 'rng' is not a state of the "
+                                   f"{type(rng.bit_generator).__name__} generator") from None
         log.info("resuming %s from %s at t=%d", out, jpath, explorer.t)
         journal = Journal.append_to(jpath, valid, fsync=fsync)
     else:

@@ -8,7 +8,6 @@ min_version("9.0")
 
 
 include: "workflow/rules/common.smk"
-include: "workflow/rules/hooks.smk"
 include: "workflow/rules/explore.smk"
 include: "workflow/rules/transfer.smk"
 include: "workflow/rules/reuse.smk"
@@ -34,6 +33,7 @@ rule all:
     default_target: True
     input:
         L.figures(),
+        E.lineage(),
         SWEEP.targets() if SWEEP.enabled else [],
 
 

@@ -1,6 +1,4 @@
-"""Ending a `reuse` process without the interpreter's teardown (every `python -m reuse`, served
-or not, and every fork of the workflow's fork server). A small module of its own: a job whose
-command the fork server ran imports it, and nothing else of the CLI."""
+"""Ending a `reuse` process without the interpreter's teardown (every `python -m reuse`)."""
 
 import atexit
 import os

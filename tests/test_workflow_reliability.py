@@ -40,7 +40,7 @@ def test_sigkill_mid_run_then_rerun_finishes(tmp_path):
         assert proc.poll() is None, "snakemake ended before the kill"
         assert time.monotonic() < deadline
         time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)  # at once: a forked command (reuse/forkserver.py) ends in well under 1 s
+    os.killpg(proc.pid, signal.SIGKILL)  # at once, the whole process group
     proc.wait()
     assert not (wd / "data/plots/fig5_error.png").exists()
     # what exists is whole: at least the reuse job's inputs; the other exploration (ball), run

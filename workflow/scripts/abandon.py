@@ -3,9 +3,6 @@
 import json
 import sys
 
-from reuse.forkserver import serve_script
-
-serve_script()  # the rest runs in a fork of the workflow's fork server, when there is one
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 
 from reuse.plots import Style  # noqa: E402

@@ -6,9 +6,6 @@ import runpy
 from pathlib import Path
 
 import reuse
-from reuse.forkserver import serve_script
-
-serve_script()  # the rest runs in a fork of the workflow's fork server, when there is one
 
 SCRIPTS = Path(reuse.__file__).resolve().parent.parent / "workflow" / "scripts"
 runpy.run_path(str(SCRIPTS / f"{snakemake.params.fig}.py"), init_globals={"snakemake": snakemake})  # noqa: F821

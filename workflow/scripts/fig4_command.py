@@ -2,9 +2,6 @@
 
 import sys
 
-from reuse.forkserver import serve_script
-
-serve_script()  # the rest runs in a fork of the workflow's fork server, when there is one
 sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 
 from reuse.plots.workflow import select_reused_command, write_json  # noqa: E402

@@ -11,9 +11,11 @@ show-failed-logs: true
 # scheduler to optimise, and it starts a CBC solver at every scheduling round (about a fifth of
 # the full run's CPU went to the scheduler with it).
 scheduler: greedy
-# Snakemake's default limit (100 jobs per second) also makes the scheduler re-evaluate every
-# second, statting every input of every ready job each time: over a long run that cost more CPU
-# than all the evaluations. Per 5 s, it re-evaluates every 5 s (a finished job still wakes it at
-# once; 500 jobs per 5 s never limits a 2-core run). Its timer would also hold the process up to
-# one timespan at exit: the workflow's hooks cancel it (reuse/workflow/timers.py).
+# Snakemake re-evaluates the schedule one job-rate timespan after every round that leaves jobs
+# waiting, and each timed round schedules the next: the rounds add up with the finished jobs, and
+# the last timer holds the process up to one timespan after the last job. The default limit
+# (100 jobs per second) re-evaluates every second, statting every input of every ready job each
+# time: over a long run that cost more CPU than all the evaluations. Per 5 s, the rounds are five
+# times fewer and the hold at exit at most 5 s (a finished job still wakes the scheduler at once;
+# 500 jobs per 5 s never limits a 2-core run).
 max-jobs-per-timespan: "500/5s"

@@ -1,6 +1,6 @@
-"""Compiled first-collision search over a trajectory (numba): the same chain and separating
-axis test as reuse.arm.self_collisions, pose by pose, stopping at the first hit. Episodes run
-thousands of times, and the NumPy version spends most of its time on small-array overhead."""
+"""The first-collision search of reuse/_collision_kernel.py in numba: the kernel a process
+uses where no C compiler builds that one (the same arithmetic, operation for operation, tested
+bit for bit against it)."""
 
 import numpy as np
 from ._extensions import numba_njit

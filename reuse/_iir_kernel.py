@@ -1,33 +1,16 @@
-"""Compiled IIR filter (numba) for the DMP integration: the arithmetic of scipy.signal.lfilter
-(direct form II transposed, zero initial state), operation for operation, so the results are
-the same bit for bit (tested against scipy). An episode needs one filter run, and importing
-scipy.signal for it cost every stage process more CPU than the run's filtering."""
+"""The DMP's IIR filter: scipy.signal.lfilter's own compiled routine (direct form II
+transposed, zero initial state), loaded from its file (reuse._extensions) without
+scipy.signal's __init__, which imports most of scipy.signal and cost every stage process more
+CPU than the run's filtering. The results are lfilter's bit for bit (tested)."""
 
 import numpy as np
-from ._extensions import numba_njit
 
-njit = numba_njit()  # numba, started without scipy.linalg's __init__
+from ._extensions import load
+
+_linear_filter = load("scipy.signal._sigtools")._linear_filter
 
 
-@njit(cache=True)
 def lfilter_columns(b, a, x):
-    """lfilter(b, a, x, axis=0) for x of shape (T, m); b and a of the same length."""
-    nb = b.shape[0]
-    bn = b / a[0]
-    an = a / a[0]
-    n_samples, m = x.shape
-    y = np.empty((n_samples, m))
-    z = np.zeros(max(nb - 1, 1))
-    for j in range(m):
-        z[:] = 0.0
-        for k in range(n_samples):
-            xn = x[k, j]
-            if nb > 1:
-                yn = z[0] + bn[0] * xn
-                for i in range(nb - 2):
-                    z[i] = z[i + 1] + xn * bn[i + 1] - yn * an[i + 1]
-                z[nb - 2] = xn * bn[nb - 1] - yn * an[nb - 1]
-            else:
-                yn = xn * bn[0]
-            y[k, j] = yn
-    return y
+    """lfilter(b, a, x, axis=0) for x of shape (T, m)."""
+    return _linear_filter(np.atleast_1d(np.asarray(b, dtype=float)), np.atleast_1d(np.asarray(a, dtype=float)),
+                          np.asarray(x, dtype=float), 0)

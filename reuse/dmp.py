@@ -3,7 +3,7 @@
 One 1-D DMP per joint (Kulvicius 2012 "joining" variant as in DmpBbo), start = goal = 0.
 The spring-damper is linear and time invariant, so the explicit Euler recursion is an IIR
 filter driven by the forcing term, run for all joints at once (the arithmetic of
-scipy.signal.lfilter, compiled: reuse._iir_kernel).
+scipy.signal.lfilter, its own compiled routine: reuse._iir_kernel).
 """
 
 from __future__ import annotations
@@ -138,7 +138,7 @@ def _euler_filter(params: DmpParams) -> tuple[np.ndarray, np.ndarray]:
 def integrate(command, params: DmpParams = DEFAULT_DMP) -> np.ndarray:
     """DMP state y_j on the sample grid, shape (n_samples, 6), in DMP units."""
     num, den = _grid(params)[2]
-    from ._iir_kernel import lfilter_columns  # numba loads with the first episode
+    from ._iir_kernel import lfilter_columns  # loaded with the first episode
 
     return lfilter_columns(num, den, forcing(np.asarray(command, dtype=float), params))
 

@@ -99,12 +99,16 @@ class Task:
                 kwargs[key] = _number(data[key], f"{where}: '{key}'", lo, hi)
         kwargs["physics"] = _physics(data.get("physics", {}), f"{where}: 'physics'")
         task = cls(**kwargs)
+        if task.size_mm > task.arena_mm:
+            raise ConfigError(f"{where}: 'size_mm' is {task.size_mm:g}, expected at most 'arena_mm' "
+                              f"({task.arena_mm:g}): the object inside its arena")
         room = task.arena_mm / 2.0 - task.size_mm / 2.0  # the object's centre, walls excluded
         for axis, p, c in zip("xy", task.position_mm, task.arena_centre_mm):
             if abs(p - c) > room:
                 raise ConfigError(f"{where}: 'position_mm' {axis} is {p:g}, expected a value in "
                                   f"[{c - room:g}, {c + room:g}] (the object inside its arena "
                                   f"{task.arena_mm:g} mm wide around {c:g})")
+        _check_reachable(task, where)
         return task
 
 
@@ -173,3 +177,44 @@ def resolve_task(spec: str, tasks_file: str | Path | None = None) -> Task:
     if text not in tasks:
         raise ConfigError(f"unknown task '{text}', expected one of {sorted(tasks)}")
     return tasks[text]
+
+def _check_reachable(task: Task, where: str) -> None:
+    """Refuse an object the marker touches at rest, where every path starts and ends (every
+    command would be salient), or can never reach (none would)."""
+    import numpy as np
+
+    from .arm import forward_kinematics
+    from .robot import DH_ROWS
+
+    marker = task.marker_diameter_mm / 2.0
+    half = task.size_mm / 2.0
+    centre = np.array([*task.position_mm, task.table_z_mm + half])  # resting on the table
+    rest = forward_kinematics(np.zeros(len(DH_ROWS) - 1))
+    if _gap_mm(task, centre, rest) <= marker:
+        raise ConfigError(f"{where}: the object ({task.size_mm:g} mm {task.shape} at "
+                          f"{_mm(centre)}) touches the marker at rest ({_mm(rest)}, the tip at the zero "
+                          f"pose), expected it clear of the marker by more than its radius {marker:g} mm")
+    # The base row and joint 1's offset lie along the base z-axis, which joint 1 turns about; from
+    # there each further row moves the tip by at most the length of its (d, r) offset.
+    pivot = np.array([0.0, 0.0, DH_ROWS[0, 0] + DH_ROWS[1, 0]])
+    reach = abs(DH_ROWS[1, 2]) + float(np.hypot(DH_ROWS[2:, 0], DH_ROWS[2:, 2]).sum())
+    if _gap_mm(task, centre, pivot) > reach + marker:
+        raise ConfigError(f"{where}: the object ({task.size_mm:g} mm {task.shape} at {_mm(centre)}) is out "
+                          f"of the arm's reach, expected its nearest point within {reach + marker:.1f} mm of "
+                          f"the shoulder at {_mm(pivot)}")
+
+
+def _gap_mm(task: Task, centre, point) -> float:
+    """Distance from a point to the resting object's surface (0 inside it); a cube rests unrotated."""
+    import numpy as np
+
+    offset = np.abs(np.asarray(point, float) - centre)
+    half = task.size_mm / 2.0
+    if task.shape == "cube":
+        return float(np.linalg.norm(np.maximum(offset - half, 0.0)))
+    return max(float(np.linalg.norm(offset)) - half, 0.0)
+
+
+def _mm(xyz) -> str:
+    return "(" + ", ".join(f"{v:g}" for v in xyz) + ") mm"
+

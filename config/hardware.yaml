@@ -38,8 +38,9 @@ capture:
       - [0.0, 0.0, 1.0, 0.0]
       - [0.0, 0.0, 0.0, 1.0]
   natnet:
-    server: 127.0.0.1
-    local: 127.0.0.1
+    server: 127.0.0.1         # Motive's address: packets from any other sender are refused
+    local: 127.0.0.1          # the interface the client binds (loopback: Motive on this machine)
+    local_port: 0             # the client's unicast port; 0: any free port
     multicast: false
     multicast_address: 239.255.42.99
     command_port: 1510

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import ipaddress
 import json
 import math
 from dataclasses import dataclass
@@ -54,7 +55,7 @@ DEFAULTS = {
         "max_gap_s": 0.1,
         "calibration": {"matrix": np.eye(4).tolist()},
         "natnet": {
-            "server": "127.0.0.1", "local": "127.0.0.1", "multicast": False,
+            "server": "127.0.0.1", "local": "127.0.0.1", "local_port": 0, "multicast": False,
             "multicast_address": "239.255.42.99", "command_port": 1510, "data_port": 1511,
             "rigid_body_id": 1, "marker_id": None, "connect_timeout_s": 5.0,
         },
@@ -272,11 +273,11 @@ def validate(data: dict | None, source: str = "hardware config") -> HardwareConf
         c.fail("capture.calibration.matrix", cal["matrix"], "an invertible rotation/scale block")
 
     nn = capture["natnet"]
-    for key in ("server", "local", "multicast_address"):
-        c.string(f"capture.natnet.{key}", nn[key])
+    _natnet_addresses(c, nn)
     c.boolean("capture.natnet.multicast", nn["multicast"])
     for key in ("command_port", "data_port"):
         nn[key] = c.number(f"capture.natnet.{key}", nn[key], 1, 65535, True)
+    nn["local_port"] = c.number("capture.natnet.local_port", nn["local_port"], 0, 65535, True)
     if nn["rigid_body_id"] is not None:
         nn["rigid_body_id"] = c.number("capture.natnet.rigid_body_id", nn["rigid_body_id"], 0, 2**31, True)
     if nn["marker_id"] is not None:
@@ -301,6 +302,25 @@ def validate(data: dict | None, source: str = "hardware config") -> HardwareConf
 
     c.string("journal.directory", raw["journal"]["directory"])
     return HardwareConfig(source, raw)
+
+
+def _natnet_addresses(c: _Checker, nn: dict) -> None:
+    """IPv4 addresses (NatNet is IPv4 only): a unicast server, a concrete local interface
+    (0.0.0.0 would take packets from every interface) and a multicast group."""
+    parsed = {}
+    for key, what in (("server", "the IPv4 address of the Motive machine"),
+                      ("local", "the IPv4 address of this machine's interface towards the server"),
+                      ("multicast_address", "an IPv4 multicast group (224.0.0.0/4)")):
+        try:
+            parsed[key] = ipaddress.IPv4Address(nn[key]) if isinstance(nn[key], str) else None
+        except ValueError:
+            parsed[key] = None
+        ip = parsed[key]
+        if ip is None or ip.is_unspecified or ip.is_multicast != (key == "multicast_address"):
+            c.fail(f"capture.natnet.{key}", nn[key], what)
+    if parsed["local"].is_loopback and not parsed["server"].is_loopback:
+        c.fail("capture.natnet.local", nn["local"], f"the address of this machine on the network of the server "
+                                                    f"{nn['server']} (a loopback socket cannot reach it)")
 
 
 def load_config(path: str | Path | None = None) -> HardwareConfig:

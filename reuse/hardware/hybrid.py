@@ -61,7 +61,8 @@ class _NatNetSource:
         t, p = self.client.stop()
         path, _ = cap.mocap_path(t - log.start_perf_s, p, self.calibration, duration_s, rate_hz,
                                  self.max_gap, 0.0, source="natnet")
-        return path, {"capture_time_s": t - log.start_perf_s, "capture_mm": p}
+        counts = {f"capture_{k}": v for k, v in self.client.counts.items()}  # refused, malformed, ...
+        return path, {"capture_time_s": t - log.start_perf_s, "capture_mm": p, **counts}
 
     def close(self):
         self.client.close()

@@ -1,10 +1,12 @@
 """What a stage process imports. A run process loads scipy's compiled modules on their own
-(reuse._extensions): episodes and inverse queries work without scipy.linalg's or
-scipy.optimize's __init__, and a later import of those packages uses the very modules already
-loaded. Reading a stage file does not import pyarrow.dataset, and an evaluation process loads
+(reuse._extensions): episodes and inverse queries work without scipy.linalg's,
+scipy.optimize's or scipy.signal's __init__, and without numba (the C collision kernel), and a
+later import of those packages uses the very modules already loaded. `python -m reuse` runs its
+command in its own process: it hands nothing to another one. Reading a stage file does not import pyarrow.dataset, and an evaluation process loads
 neither pyarrow.compute nor YAML."""
 
 import os
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -30,6 +32,7 @@ assert x.shape == (26,) and np.all(np.isfinite(x))
 loaded = sorted(m for m in sys.modules if m.startswith("scipy."))
 print(loaded)
 assert "scipy.linalg" not in sys.modules and "scipy.optimize" not in sys.modules, loaded
+assert "scipy.signal" not in sys.modules and "numba" not in sys.modules, loaded
 
 from reuse import _extensions
 from reuse.learning import lbfgsb, lwlr
@@ -87,3 +90,32 @@ def test_an_evaluation_loads_no_pyarrow_compute_or_yaml(tmp_path):
     _python("import sys; from reuse.cli import main; sys.exit(main(sys.argv[1:]))", "explore", "--task", task,
             "--seed", "0", "--n", "30", "--k-boot", "30", "--out", str(run))
     _python(EVALUATE, task, str(run), str(tmp_path / "evaluation.parquet"))
+
+
+def test_python_m_reuse_runs_its_command_itself(tmp_path):
+    """A socket named by the old fork server's variable gets no connection: the command runs here."""
+    path = str(tmp_path / "server.sock")
+    listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    listener.bind(path)
+    listener.listen(1)
+    listener.setblocking(False)
+    try:
+        env = {**os.environ, "PYTHONPATH": str(ROOT), "REUSE_FORKSERVER": path}
+        out = subprocess.run([sys.executable, "-m", "reuse", "--version"], capture_output=True, text=True,
+                             env=env, timeout=60)
+        assert out.returncode == 0 and out.stdout.strip(), out.stderr[-1000:]
+        try:
+            conn, _ = listener.accept()
+        except BlockingIOError:
+            conn = None
+        assert conn is None, "python -m reuse connected to the socket"
+    finally:
+        listener.close()
+
+
+def test_the_workflow_leaves_snakemakes_scheduler_alone():
+    """No module replaces a private method of Snakemake's scheduler or cancels its timers."""
+    found = [f"{p.relative_to(ROOT)}: {word}" for folder in ("reuse", "workflow") for p in (ROOT / folder).rglob("*")
+             if p.suffix in (".py", ".smk") for word in ("_schedule_reevalutation", "threading.Timer")
+             if word in p.read_text()]
+    assert not found, found

@@ -3,19 +3,38 @@
 Products get the mode an ordinary `open` would give (0666 less the umask), not mkstemp's 0600.
 Any OS error while writing (disk full, read-only folder, name too long) becomes one OutputError
 line naming the target; `check_output` tries the same temp file before a run does any work.
+
+No temp file outlives its write: it is removed on any exception (Ctrl-C and SystemExit included),
+a SIGTERM during the write becomes an exception (`Terminated`) so that happens too, and the
+writer holds an flock on it, so the next write of the same target removes the ones whose writer
+was killed outright (SIGKILL) and leaves those still being written.
 """
 
 from __future__ import annotations
 
 import contextlib
 import errno
+import fcntl
 import os
+import re
+import signal
 import tempfile
+import threading
 from pathlib import Path
 
+from . import safefile
 from .errors import OutputError
 
 _NAME_MAX = 255  # bytes per file name on the usual file systems
+_RANDOM = r"[a-z0-9_]{8}"  # the part tempfile.mkstemp adds between prefix and suffix
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM during a write; `signum` gives the shell's exit status 128 + signum."""
+
+    def __init__(self, signum: int):
+        self.signum = signum
+        super().__init__(f"terminated by {signal.Signals(signum).name}")
 
 
 def _umask() -> int:
@@ -39,43 +58,95 @@ def _fail(target: Path, exc: OSError, doing: str) -> OutputError:
     return OutputError(f"{target}: cannot {doing} ({why})")
 
 
-def _mkstemp(target: Path, suffix: str) -> str:
-    """Create the temp file (mode as an ordinary new file) and return its path."""
-    if len(os.fsencode(target.name)) > _NAME_MAX:
-        raise OutputError(f"{target}: cannot create the output (file name longer than {_NAME_MAX} bytes)")
-    if target.is_dir():
-        raise OutputError(f"{target}: is a folder, expected a file path to write")
+def _remove_stale(target: Path, suffix: str) -> None:
+    """Remove the temp files of `target` whose writer is gone (no one holds their flock)."""
+    pattern = re.compile(re.escape(_prefix(target)) + _RANDOM + re.escape(suffix))
     try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=_prefix(target), suffix=suffix or ".tmp", dir=target.parent)
+        entries = [e for e in os.scandir(target.parent) if pattern.fullmatch(e.name)]
+    except OSError:
+        return
+    for entry in entries:
         try:
-            os.fchmod(fd, 0o666 & ~_umask())
+            fd = os.open(entry.path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC | os.O_NOFOLLOW)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            if os.stat(entry.path, follow_symlinks=False).st_ino == os.fstat(fd).st_ino:
+                os.unlink(entry.path)
+        except OSError:
+            pass  # held: a live writer's
         finally:
             os.close(fd)
-    except OSError as exc:
-        raise _fail(target, exc, "create the output") from None
-    return tmp
+
+
+def _mkstemp(target: Path, suffix: str) -> tuple[str, int]:
+    """Create the temp file (mode as an ordinary new file); return its path and a held flock's fd."""
+    if len(os.fsencode(target.name)) > _NAME_MAX:
+        raise OutputError(f"{target}: cannot create the output (file name longer than {_NAME_MAX} bytes)")
+    safefile.check_output(target)
+    suffix = suffix or ".tmp"
+    tmp = None
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        _remove_stale(target, suffix)
+        fd, tmp = tempfile.mkstemp(prefix=_prefix(target), suffix=suffix, dir=target.parent)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            os.fchmod(fd, 0o666 & ~_umask())
+        except BaseException:
+            os.close(fd)
+            raise
+    except BaseException as exc:
+        if tmp is not None:
+            os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise _fail(target, exc, "create the output") from None
+        raise
+    return tmp, fd
 
 
 def check_output(target: str | os.PathLike, suffix: str = "") -> None:
     """Fail now, in one line, if `target` could not be written later: try its temp file."""
-    target = Path(target)
-    os.unlink(_mkstemp(target, suffix))
+    tmp, fd = _mkstemp(Path(target), suffix)
+    os.unlink(tmp)
+    os.close(fd)
+
+
+@contextlib.contextmanager
+def _sigterm_raises():
+    """Turn SIGTERM into `Terminated` for the block, unless someone else handles SIGTERM."""
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        yield
+        return
+
+    def handler(signum, frame):
+        raise Terminated(signum)
+
+    signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 @contextlib.contextmanager
 def atomic_path(target: str | os.PathLike, suffix: str = ""):
     """Yield a temporary path beside `target`; on success it replaces `target` atomically."""
     target = Path(target)
-    tmp = _mkstemp(target, suffix)
-    try:
+    with _sigterm_raises():
+        tmp, fd = _mkstemp(target, suffix)
         try:
-            yield Path(tmp)
-            with open(tmp, "rb") as fh:
-                os.fsync(fh.fileno())
-            os.replace(tmp, target)
-        except OSError as exc:
-            raise _fail(target, exc, "write the output") from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+            try:
+                yield Path(tmp)
+                with open(tmp, "rb") as fh:
+                    os.fsync(fh.fileno())
+                safefile.check_output(target)  # nothing replaced it with a special file meanwhile
+                os.replace(tmp, target)
+            except OSError as exc:
+                raise _fail(target, exc, "write the output") from None
+        finally:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+            os.close(fd)

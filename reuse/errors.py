@@ -17,5 +17,9 @@ class RunFileError(ReuseError):
     pass
 
 
+class InputError(ReuseError):
+    """An input that cannot be used as given: not a regular file, too large, too deep, too big a size."""
+
+
 class OutputError(ReuseError):
     """An output that cannot be written: a folder in the way, no permission, disk full."""

@@ -27,6 +27,7 @@ import numpy as np
 
 from .errors import ReuseError
 from .profiling import timed_function
+from .safefile import check_memory
 from .salience import salient as is_salient
 
 N_TEST_GOALS = 150
@@ -52,6 +53,20 @@ def test_goals(sensory_bounds, n: int = N_TEST_GOALS, seed: int = 0) -> np.ndarr
     rng = np.random.default_rng(seed)
     xy = rng.uniform(b[:2, 0], b[:2, 1], size=(int(n), 2))
     return np.column_stack([xy, np.ones(int(n))])
+
+
+def evaluation_bytes(n_goals: int, n_effects: int) -> int:
+    """An upper estimate of the memory an evaluation of `n_goals` over `n_effects` takes, in bytes."""
+    ticks = evaluation_ticks(n_effects)
+    block = int(np.diff(ticks, prepend=0).max()) if ticks.size else 0
+    # per goal: e(t) and the neighbour rows at every tick; one block of distances and the
+    # temporaries of its sum; the goal itself, as a list and as JSON in the file's metadata
+    return int(n_goals) * (16 * ticks.size + 64 * block + 400)
+
+
+def check_size(n_goals: int, n_effects: int, what: str | None = None) -> None:
+    """Refuse an evaluation that could not fit in this machine's memory, before any work."""
+    check_memory(evaluation_bytes(n_goals, n_effects), what or f"an evaluation of {n_goals} test goals")
 
 
 def nearest_neighbour_errors(effects, goals, ticks) -> tuple[np.ndarray, np.ndarray]:
@@ -264,6 +279,7 @@ def coverage(effects, ticks, radius_mm: float = COVERAGE_RADIUS_MM) -> np.ndarra
 def evaluate(effects, goals, ticks=None, radius_mm: float = COVERAGE_RADIUS_MM) -> dict:
     """{"t", "error_mean", "error_median", "coverage_mm2", "rows"} for one run's effects."""
     effects = np.asarray(effects, dtype=float)
+    check_size(len(goals), len(effects))
     ticks = evaluation_ticks(len(effects)) if ticks is None else np.asarray(ticks, dtype=np.int64)
     errors, rows = nearest_neighbour_errors(effects, goals, ticks)
     return {"t": ticks, "error_mean": errors.mean(1), "error_median": np.median(errors, 1),

@@ -14,6 +14,7 @@ import contextlib
 import hashlib
 import json
 import logging
+import os
 import platform
 import datetime as _dt
 from pathlib import Path
@@ -22,11 +23,15 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .atomic import atomic_path
-from .errors import RunFileError
+from .errors import OutputError, RunFileError
+from .safefile import open_regular, size_text
 
 METADATA_KEY = b"reuse"
 COLUMNS_KEY = b"reuse.columns"
 DIGEST_KEY = b"reuse.sha256"
+# The `reuse` metadata is read whole into one JSON object: a bound on what a reader takes and a
+# writer writes, under pyarrow's own 100 MB limit on a footer string.
+METADATA_MAX_BYTES = 64 * 2**20
 
 log = logging.getLogger(__name__)
 
@@ -66,6 +71,9 @@ def _digest(raw: bytes, columns: bytes) -> bytes:
 def write_table(table: pa.Table, meta: dict, path, sort_keys: bool = True) -> Path:
     """Write `table` with `meta` under the `reuse` key, atomically, with page checksums."""
     raw = json.dumps(meta, sort_keys=sort_keys).encode()
+    if len(raw) > METADATA_MAX_BYTES:
+        raise OutputError(f"{path}: metadata 'reuse' would be {size_text(len(raw))}, more than the "
+                          f"{size_text(METADATA_MAX_BYTES)} a reader takes")
     columns = json.dumps(table.column_names).encode()
     table = table.replace_schema_metadata({METADATA_KEY: raw, COLUMNS_KEY: columns,
                                            DIGEST_KEY: _digest(raw, columns)})
@@ -87,6 +95,9 @@ def _reading(path: Path):
         raise RunFileError(f"{path}: a column name is not valid UTF-8 (the file is corrupt; recompute it)") from None
     except FileNotFoundError:
         raise RunFileError(f"{path}: no such file") from None
+    except RecursionError:
+        raise RunFileError(f"{path}: metadata is nested too deeply to read (the file is corrupt; recompute it)") \
+            from None
     except (OSError, pa.ArrowException) as exc:
         text = str(exc)
         if "checksum" in text.lower() or "crc" in text.lower():
@@ -99,13 +110,28 @@ def _reading(path: Path):
 def read_table(path) -> tuple[pa.Table, bytes | None]:
     """The table (every page checksum verified) and its raw `reuse` metadata (digest verified)."""
     path = Path(path)
-    with _reading(path):
+    with _reading(path), _open(path) as fh:
         # ParquetFile, not pq.read_table: that one goes through pyarrow.dataset, whose import
         # costs about 60 ms, most of a short stage's read
-        with pq.ParquetFile(path, page_checksum_verification=True) as parquet:
+        with pq.ParquetFile(fh, page_checksum_verification=True) as parquet:
             table = parquet.read()
         names = table.column_names
-    return table, _verified(path, table.schema.metadata or {}, names)
+        return table, _verified(path, table.schema.metadata or {}, names)
+
+
+def _open(path: Path):
+    """The file object pyarrow reads: a regular file only (a FIFO would block it for ever), and
+    any file name, UTF-8 or not."""
+    if not os.path.lexists(path):
+        raise RunFileError(f"{path}: no such file")
+    return open_regular(path, "the Parquet file", RunFileError)
+
+
+def row_count(path) -> int:
+    """The number of rows, from the footer alone."""
+    path = Path(path)
+    with _reading(path), _open(path) as fh:
+        return pq.ParquetFile(fh).metadata.num_rows
 
 
 def read_json_table(path, expected: str) -> tuple[pa.Table, dict]:
@@ -117,6 +143,9 @@ def read_json_table(path, expected: str) -> tuple[pa.Table, dict]:
         meta = json.loads(raw)
     except (UnicodeDecodeError, json.JSONDecodeError):
         raise RunFileError(f"{path}: metadata 'reuse' is not valid JSON") from None
+    except RecursionError:
+        raise RunFileError(f"{path}: metadata 'reuse' is nested too deeply, expected a JSON object of a few "
+                           f"levels") from None
     if not isinstance(meta, dict):
         raise RunFileError(f"{path}: metadata 'reuse' must be a JSON object")
     return table, meta
@@ -125,20 +154,33 @@ def read_json_table(path, expected: str) -> tuple[pa.Table, dict]:
 def read_metadata(path) -> bytes | None:
     """Only the raw `reuse` metadata (digest verified), without reading any page."""
     path = Path(path)
-    with _reading(path):
-        schema = pq.read_schema(path)
+    with _reading(path), _open(path) as fh:
+        schema = pq.read_schema(fh)
         names = schema.names
-    return _verified(path, schema.metadata or {}, names)
+        return _verified(path, schema.metadata or {}, names)
 
 
 def _verified(path, md: dict, names) -> bytes | None:
+    seen: set = set()
+    twice = next((n for n in names if n in seen or seen.add(n)), None)
+    if twice is not None:
+        raise RunFileError(f"{path}: column '{twice}' appears more than once, expected each column once")
     raw, columns, digest = md.get(METADATA_KEY), md.get(COLUMNS_KEY), md.get(DIGEST_KEY)
+    if raw is not None and len(raw) > METADATA_MAX_BYTES:
+        raise RunFileError(f"{path}: metadata 'reuse' is {size_text(len(raw))}, expected at most "
+                           f"{size_text(METADATA_MAX_BYTES)}")
     if raw is None or columns is None or digest is None:
         return raw  # not written here (or edited by hand): the readers check what they need
     if _digest(raw, columns) != digest:
         raise RunFileError(f"{path}: metadata 'reuse' fails its sha256 'reuse.sha256' (the file is corrupt; "
                            f"recompute it)")
-    written = json.loads(columns)
+    try:
+        written = json.loads(columns)
+    except (ValueError, RecursionError):
+        written = None
+    if not isinstance(written, list):
+        raise RunFileError(f"{path}: metadata 'reuse.columns' is not a JSON list of names (the file is corrupt; "
+                           f"recompute it)")
     extra = [n for n in names if n not in written]
     if extra:
         raise RunFileError(f"{path}: column '{extra[0]}' is not one the file was written with "

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import json
 import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -173,6 +174,9 @@ def _open(path, schema: str) -> tuple[pa.Table, dict]:
                            f"{list(BACKENDS)}")
     if not isinstance(meta["params"], dict):
         raise RunFileError(f"{path}: metadata field 'params' must be a JSON object")
+    if not isinstance(meta["task"], dict) and (schema == "run" or meta["task"] is not None):
+        raise RunFileError(f"{path}: metadata field 'task' is {json.dumps(meta['task'])[:80]}, expected a JSON "
+                           f"object (the task's keys)")
     return table, meta
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from .errors import ConfigError
 
 DEFAULT_TASKS_FILE = Path(__file__).resolve().parent.parent / "config" / "tasks.yaml"
+TASKS_FILE_MAX_BYTES = 2**20
 SHAPES = ("cube", "ball")
 
 
@@ -151,13 +152,16 @@ def load_tasks(path: str | Path | None = None) -> dict[str, Task]:
     """All tasks of a tasks file (default `config/tasks.yaml`), validated."""
     import yaml  # here: the workflow's stage processes get their task as JSON and never load YAML
 
+    from .safefile import read_text
+
     path = Path(path) if path is not None else DEFAULT_TASKS_FILE
+    text = read_text(path, TASKS_FILE_MAX_BYTES, "tasks file", ConfigError)  # never a FIFO, never without end
     try:
-        raw = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read tasks file ({exc.strerror})") from None
+        raw = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
+        raise ConfigError(f"{path}: not valid YAML ({' '.join(str(exc).split())[:200]})") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: nested too deeply, expected a 'tasks' mapping of task mappings") from None
     if not isinstance(raw, dict) or not isinstance(raw.get("tasks"), dict):
         raise ConfigError(f"{path}: expected a top-level 'tasks' mapping")
     return {name: Task.from_dict({"name": name, **(spec or {})}, source=str(path))
@@ -172,10 +176,12 @@ def resolve_task(spec: str, tasks_file: str | Path | None = None) -> Task:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise ConfigError(f"--task: not a valid JSON object ({exc.msg} at char {exc.pos})") from None
+        except RecursionError:
+            raise ConfigError("--task: JSON nested too deeply, expected an object of task keys") from None
         return Task.from_dict(data, source="--task")
     tasks = load_tasks(tasks_file)
     if text not in tasks:
-        raise ConfigError(f"unknown task '{text}', expected one of {sorted(tasks)}")
+        raise ConfigError(f"unknown task '{text[:80]}', expected one of {sorted(tasks)}")
     return tasks[text]
 
 def _check_reachable(task: Task, where: str) -> None:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import json
 import sys
-from pathlib import Path
 
 from ..errors import CommandError, ReuseError
+from ..safefile import read_text
 
 
 def register(sub):
@@ -35,13 +35,17 @@ def _common(p):
                    help="JSON file holding the 26 raw motor parameters (docs/method.md section 2 layout)")
 
 
+COMMAND_MAX_BYTES = 2**20  # 26 numbers, with room for a note beside them
+
+
 def load_command(path: str):
+    text = read_text(path, COMMAND_MAX_BYTES, "command file", CommandError)
     try:
-        data = json.loads(Path(path).read_text())
-    except OSError as exc:
-        raise CommandError(f"{path}: cannot read command file ({exc.strerror})") from None
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise CommandError(f"{path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    except RecursionError:
+        raise CommandError(f"{path}: JSON nested too deeply, expected a list of 26 numbers") from None
     if isinstance(data, dict) and "command" in data:
         data = data["command"]
     if not isinstance(data, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)

@@ -233,12 +233,31 @@ def run_transfer(args) -> int:
     return 0
 
 
+GOAL_JSON_BYTES = 64  # at most, for one test goal [dx, dy, 1.0] in the evaluation file's metadata
+
+
+def _check_evaluation_size(args) -> None:
+    """Refuse, before any work, test goals that could be held neither in memory nor in the file."""
+    from ..errors import CommandError
+    from ..evaluation import check_size
+    from ..parquetio import METADATA_MAX_BYTES, row_count
+    from ..safefile import size_text
+
+    what = f"--n-goals {args.n_goals}"
+    check_size(args.n_goals, row_count(args.run), what)
+    if args.n_goals * GOAL_JSON_BYTES > METADATA_MAX_BYTES:
+        raise CommandError(f"{what} needs up to {size_text(args.n_goals * GOAL_JSON_BYTES)} of metadata for its goals, "
+                           f"more than the {size_text(METADATA_MAX_BYTES)} a file holds (expected at most "
+                           f"{METADATA_MAX_BYTES // GOAL_JSON_BYTES} goals)")
+
+
 @guarded("--run")
 def run_evaluate(args) -> int:
     from ..exploration.stages import evaluate_to_file
     from ..parquetio import forgo_pandas
 
     forgo_pandas()
+    _check_evaluation_size(args)
     evaluate_to_file(_task(args), args.run, args.out, n_goals=args.n_goals, test_seed=args.test_seed,
                      coverage_radius_mm=args.coverage_radius_mm, reexecute=args.reexecute,
                      inputs=_task_inputs(args))

@@ -6,6 +6,8 @@ that effects on or past the boundary of S still land in a cell.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..errors import ReuseError
@@ -14,8 +16,14 @@ from ..errors import ReuseError
 class SensoryGrid:
     """``cells`` per axis over the box ``bounds`` (p, 2)."""
 
+    MAX_CELLS = 2**63 - 1  # a flat cell id is an int64
+
     def __init__(self, bounds, cells):
         self.bounds = np.asarray(bounds, dtype=float)
+        total = math.prod(int(c) for c in np.ravel(cells))
+        if total > self.MAX_CELLS:
+            raise ReuseError(f"grid of {total:.3g} cells ({' x '.join(str(int(c)) for c in np.ravel(cells))}), "
+                             f"expected at most {self.MAX_CELLS:.3g} (a cell's id is a 64-bit integer)")
         self.cells = np.asarray(cells, dtype=np.int64)
         if self.bounds.ndim != 2 or self.bounds.shape[1] != 2 or self.cells.shape != (self.bounds.shape[0],):
             raise ReuseError(f"grid needs bounds (p, 2) and p cell counts, got {self.bounds.shape} "

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from ..errors import ConfigError
 from .pairs import Pair
-from .params import abandon_flags, canonical_hash, learner_flags
+from .params import abandon_args, canonical_hash, learner_args
 
 EXPERIMENTS = ("learners", "abandon")
 PLAIN_MODE, ABANDON_MODE = "reuse", "reuse-abandoning"  # the REUSE modes (folder names)
@@ -116,11 +116,17 @@ class Experiments:
         return self.L._path("{exp}", "{learner}", stage, *names, "rep{rep}.parquet")
 
     # -- params --------------------------------------------------------------------------------
+    def learner_args(self, kind) -> list[str]:
+        return learner_args({**self.learner, "kind": kind})
+
+    def abandon_args(self, mode) -> list[str]:
+        return abandon_args({**self.abandon_rule, "enabled": mode == ABANDON_MODE})
+
     def learner_flags(self, kind) -> str:
-        return learner_flags({**self.learner, "kind": kind})
+        return " ".join(self.learner_args(kind))
 
     def abandon_flags(self, mode) -> str:
-        return abandon_flags({**self.abandon_rule, "enabled": mode == ABANDON_MODE})
+        return " ".join(self.abandon_args(mode))
 
     def task_json(self, name) -> str:
         return self.E.task_json[name]

@@ -35,32 +35,38 @@ def _flag_value(value, schema: dict) -> str:
 FLAG_OF = {"kind": "learner"}
 
 
-def learner_flags(learner: dict, schema: dict | None = None) -> str:
-    """Every key of the `learner` block as its CLI flag (`inverse_maxiter` -> `--inverse-maxiter`,
-    `kind` -> `--learner`), in the schema's order; a null value means the CLI's default and gives
-    no flag."""
+def learner_args(learner: dict, schema: dict | None = None) -> list[str]:
+    """Every key of the `learner` block as its CLI flag and value (`inverse_maxiter` ->
+    `--inverse-maxiter`, `kind` -> `--learner`), in the schema's order; a null value means the
+    CLI's default and gives no flag. A list: the shell rules quote each argument."""
     props = (schema or wfconfig.schema())["properties"]["learner"]["properties"]
     order = list(props) + sorted(set(learner) - set(props))
-    return " ".join(
-        f"--{FLAG_OF.get(key, key).replace('_', '-')} {_flag_value(learner[key], props.get(key, {}))}"
-        for key in order
-        if learner.get(key) is not None
-    )
+    return [arg for key in order if learner.get(key) is not None
+            for arg in (f"--{FLAG_OF.get(key, key).replace('_', '-')}", _flag_value(learner[key], props.get(key, {})))]
+
+
+def abandon_args(ab: dict) -> list[str]:
+    """REUSE's abandon rule (`reuse.abandon`) as CLI arguments; none when off."""
+    if not ab["enabled"]:
+        return []
+    return ["--abandon", "--abandon-window", str(int(ab["window"])),
+            "--abandon-min-salient-fraction", repr(float(ab["min_salient_fraction"]))]
+
+
+def evaluation_args(ev: dict) -> list[str]:
+    args = ["--n-goals", str(int(ev["n_goals"])), "--coverage-radius-mm", repr(float(ev["coverage_radius_mm"]))]
+    if ev["test_seed"] is not None:
+        args += ["--test-seed", str(int(ev["test_seed"]))]
+    return args
+
+
+# The same arguments as one line, for the figures' config hashes and labels.
+def learner_flags(learner: dict, schema: dict | None = None) -> str:
+    return " ".join(learner_args(learner, schema))
 
 
 def abandon_flags(ab: dict) -> str:
-    """REUSE's abandon rule (`reuse.abandon`) as CLI flags; empty when off."""
-    if not ab["enabled"]:
-        return ""
-    return (f"--abandon --abandon-window {int(ab['window'])}"
-            f" --abandon-min-salient-fraction {float(ab['min_salient_fraction'])!r}")
-
-
-def evaluation_flags(ev: dict) -> str:
-    flags = [f"--n-goals {int(ev['n_goals'])}", f"--coverage-radius-mm {float(ev['coverage_radius_mm'])!r}"]
-    if ev["test_seed"] is not None:
-        flags.append(f"--test-seed {int(ev['test_seed'])}")
-    return " ".join(flags)
+    return " ".join(abandon_args(ab))
 
 
 class Experiment:
@@ -88,9 +94,10 @@ class Experiment:
         }
         self.layout = Layout(cfg["output_dir"], explore_files, reuse_files)
         self.stage_hash = stage_hashes(repo)
-        self.learner = learner_flags(cfg["learner"])
-        self.abandon = abandon_flags(cfg["reuse"]["abandon"])
-        self.evaluation = evaluation_flags(cfg["evaluation"])
+        # the rules' arguments (lists, quoted one by one); the figures' hashes take them joined
+        self.learner = learner_args(cfg["learner"])
+        self.abandon = abandon_args(cfg["reuse"]["abandon"])
+        self.evaluation = evaluation_args(cfg["evaluation"])
 
     # -- stage params -------------------------------------------------------------------------
     def explore_seed(self, rep) -> int:
@@ -120,8 +127,8 @@ class Experiment:
             "n_goals": int(c["evaluation"]["n_goals"]),
             "coverage_radius_mm": float(c["evaluation"]["coverage_radius_mm"]),
             "test_seed": c["evaluation"]["test_seed"],
-            "learner": self.learner,
-            "abandon": self.abandon,
+            "learner": " ".join(self.learner),
+            "abandon": " ".join(self.abandon),
         }
 
     def figure_outputs(self, report, name, caption, subcategory) -> dict:
@@ -180,6 +187,17 @@ class Experiment:
             "explore": [L.explore_run(t, r) for t in self.tasks_of(self.pairs) for r in range(self.reps)],
             "reuse": [L.reuse_run(p, r) for p in self.pairs for r in range(self.reps)],
         }
+
+    def lineage(self) -> list[str]:
+        """Every file the figures of `all` read or trace back to (runs, bins, evaluations, Fig. 4's
+        files): targets of `all` too, because Snakemake rebuilds a deleted intermediate file only
+        when a job reading it runs, and a figure redrawn later would not find it."""
+        L, reps = self.layout, range(self.reps)
+        files = [*self.count_runs()["explore"], *self.count_runs()["reuse"],
+                 *(f for group in self.curve_inputs(self.pairs).values() for f in group),
+                 *(L.fig4_file(name) for name in ("command.json", "trajectory.parquet", "effect.json"))]
+        files += [L.transfer(self.pair[p].source, r) for p in self.pairs if p not in L.reuse_files for r in reps]
+        return sorted(set(files))
 
     def count_labels(self) -> dict:
         """Labels aligned with count_runs: [task, rep], or [the pair as the figures name it, rep]."""

@@ -16,9 +16,9 @@ rule evaluate_explore:
         evaluation=E.evaluation,
         stage_hash=E.stage_hash["evaluate"],
     shell:
-        "python -m reuse evaluate --task {params.task:q} --run {input.run}"
-        " {params.evaluation}"
-        " --out {output.evaluation} > {log} 2>&1"
+        "python -m reuse evaluate --task {params.task:q} --run {input.run:q}"
+        " {params.evaluation:q}"
+        " --out {output.evaluation:q} > {log:q} 2>&1"
 
 
 use rule evaluate_explore as evaluate_reuse with:

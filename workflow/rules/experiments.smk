@@ -32,7 +32,7 @@ use rule explore as experiment_explore with:
     params:
         task=lambda w: X.task_json(w.xtask),
         seed=lambda w: X.explore_seed(w.rep),
-        learner=lambda w: X.learner_flags(w.learner),
+        learner=lambda w: X.learner_args(w.learner),
 
 
 use rule transfer_bins as experiment_transfer_bins with:
@@ -54,8 +54,8 @@ use rule reuse_babbling as experiment_reuse_babbling with:
     params:
         task=lambda w: X.task_json(X.pair[w.xpair].target),
         seed=lambda w: X.reuse_seed(w.rep),
-        learner=lambda w: X.learner_flags(w.learner),
-        abandon=lambda w: X.abandon_flags(w.mode),
+        learner=lambda w: X.learner_args(w.learner),
+        abandon=lambda w: X.abandon_args(w.mode),
 
 
 use rule evaluate_explore as experiment_evaluate with:

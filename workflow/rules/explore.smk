@@ -20,7 +20,7 @@ rule explore:
         learner=E.learner,
         stage_hash=E.stage_hash["explore"],
     shell:
-        "python -m reuse explore --task {params.task:q} --seed {params.seed} --n {params.n}"
-        " --k-boot {params.k_boot} --p-goal {params.p_goal} --p-random {params.p_random}"
-        " --grid-cells {params.grid_cells} --saliency-cells {params.saliency_cells}"
-        " {params.learner} --out {output.run} > {log} 2>&1"
+        "python -m reuse explore --task {params.task:q} --seed {params.seed:q} --n {params.n:q}"
+        " --k-boot {params.k_boot:q} --p-goal {params.p_goal:q} --p-random {params.p_random:q}"
+        " --grid-cells {params.grid_cells:q} --saliency-cells {params.saliency_cells:q}"
+        " {params.learner:q} --out {output.run:q} > {log:q} 2>&1"

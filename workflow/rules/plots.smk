@@ -33,8 +33,8 @@ rule fig4_episode:
         task=E.task_json[E.fig_pair("fig4").target],
         stage_hash=E.stage_hash["episode"],
     shell:
-        "python -m reuse episode --task {params.task:q} --command {input.command}"
-        " --record {output.trajectory} > {output.effect} 2> {log}"
+        "python -m reuse episode --task {params.task:q} --command {input.command:q}"
+        " --record {output.trajectory:q} > {output.effect:q} 2> {log:q}"
 
 
 rule fig4:

@@ -21,8 +21,8 @@ rule reuse_babbling:
         abandon=E.abandon,
         stage_hash=E.stage_hash["reuse"],
     shell:
-        "python -m reuse reuse --task {params.task:q} --bins {input.bins} --seed {params.seed}"
-        " --n {params.n} --k-boot {params.k_boot} --p-goal {params.p_goal}"
-        " --p-random {params.p_random} --p-transfer {params.p_transfer}"
-        " --grid-cells {params.grid_cells} --saliency-cells {params.saliency_cells}"
-        " {params.learner} {params.abandon} --out {output.run} > {log} 2>&1"
+        "python -m reuse reuse --task {params.task:q} --bins {input.bins:q} --seed {params.seed:q}"
+        " --n {params.n:q} --k-boot {params.k_boot:q} --p-goal {params.p_goal:q}"
+        " --p-random {params.p_random:q} --p-transfer {params.p_transfer:q}"
+        " --grid-cells {params.grid_cells:q} --saliency-cells {params.saliency_cells:q}"
+        " {params.learner:q} {params.abandon:q} --out {output.run:q} > {log:q} 2>&1"

@@ -16,5 +16,5 @@ rule transfer_bins:
         saliency_cells=config["grid"]["saliency_cells"],
         stage_hash=E.stage_hash["transfer"],
     shell:
-        "python -m reuse transfer --source {input.source} --grid-cells {params.grid_cells}"
-        " --saliency-cells {params.saliency_cells} --out {output.bins} > {log} 2>&1"
+        "python -m reuse transfer --source {input.source:q} --grid-cells {params.grid_cells:q}"
+        " --saliency-cells {params.saliency_cells:q} --out {output.bins:q} > {log:q} 2>&1"

@@ -31,10 +31,10 @@ def _eval(path, errors):
     return str(path)
 
 
-def _curves(tmp_path, with_error, without_error):
+def _curves(tmp_path, with_error, without_error, reps=REPS):
     """cube->ball and ball->cube with reuse and EXPLORE on both targets; errors(t, rep) callables."""
     rp, rl, ep, el = [], [], [], []
-    for r in range(REPS):
+    for r in range(reps):
         for s, t in (("cube", "ball"), ("ball", "cube")):
             rp.append(_eval(tmp_path / f"r{s}{t}{r}.parquet", with_error(TICKS, r)))
             rl.append([s, t, r])
@@ -152,6 +152,71 @@ def test_skew_toward_the_source(tmp_path, rng):
     assert c7["values"]["repetitions_used"] == REPS
     (c7,) = _rows(measure_claims(curves, _runs(rng, skew=False), _setup()), "C7")
     assert c7["status"] == "does not hold"
+
+
+def _not_measurable(row, reason):
+    assert row["status"] == "not measurable" and row["holds"] is None, row
+    assert reason in row["reason"] and row["measured"].endswith(f"not measurable: {row['reason']}"), row
+
+
+def test_identical_curves_are_not_measurable(tmp_path, rng):
+    """Every run the same e(t), with and without reuse: no Mann-Whitney row has a verdict (a p of
+    1 would have read "holds" for C4 and for the ball half of C3)."""
+    setup = _setup(similar=["cube->ball"], dissimilar=["ball->cube"])
+    claims = measure_claims(_curves(tmp_path, lambda t, r: 100.0, lambda t, r: 100.0), _runs(rng), setup)
+    rows = [r for r in claims["rows"] if r["id"] in ("C1", "C3", "C4") and r["status"] != "not in this config"]
+    assert [(r["id"], r["subject"]) for r in rows] == [("C1", "cube \u2192 ball"), ("C3", "cube \u2192 ball"),
+                                                      ("C4", "ball \u2192 cube")]
+    for row in rows:
+        _not_measurable(row, "every run has the same value, with and without reuse")
+        assert row["id"] == "C3" or row["p_value"] is None
+    text = claims_markdown(claims)
+    assert "not measurable: every run has the same value" in text
+    assert json.loads(json.dumps(claims))["rows"][0]["reason"] == rows[0]["reason"]
+
+
+def test_too_few_repetitions_for_the_rank_test_are_not_measurable(tmp_path, rng):
+    """Two runs a side: the exact one-sided test's smallest p is 1/6, so C1 could never hold and
+    C4 ("not detrimental", p >= alpha) always would; the p is kept, the verdict is not given."""
+    curves = _curves(tmp_path, lambda t, r: 60.0 + r, lambda t, r: 100.0 + r, reps=2)
+    claims = measure_claims(curves, _runs(rng), _setup(similar=["cube->ball"], dissimilar=["ball->cube"]))
+    (c1,), (c4,) = _rows(claims, "C1"), _rows(claims, "C4")
+    for row in (c1, c4):
+        _not_measurable(row, "too few repetitions (2 with reuse, 2 without): the test cannot reach p < 0.05")
+    assert c1["p_value"] == pytest.approx(1 / 6)
+    # three a side reach exactly 1/20 = alpha, still no verdict; four a side can
+    three = measure_claims(_curves(tmp_path, lambda t, r: 60.0 + r, lambda t, r: 100.0 + r, reps=3),
+                           _runs(rng), _setup())
+    assert _rows(three, "C1")[0]["status"] == "not measurable"
+    four = measure_claims(_curves(tmp_path, lambda t, r: 60.0 + r, lambda t, r: 100.0 + r, reps=4),
+                          _runs(rng), _setup())
+    assert _rows(four, "C1")[0]["status"] == "holds"
+
+
+def test_no_salient_effect_is_not_measurable(tmp_path, rng):
+    """An object never touched: no contact rate to compare (C5 read "holds" at 0 %), no direction."""
+    runs = _runs(rng, motor_rate=0.0, goal_rate=0.0)
+    for kind in ("explore", "reuse"):
+        for key, effects in runs[kind].items():
+            runs[kind][key] = effects.assign(saliency=0.0)
+    claims = measure_claims(_curves(tmp_path, lambda t, r: 60.0, lambda t, r: 100.0), runs, _setup())
+    (c5,), (c6,), (c7,) = _rows(claims, "C5"), _rows(claims, "C6"), _rows(claims, "C7")
+    for row in (c5, c6):
+        _not_measurable(row, "no salient effect in any EXPLORE run of ball")
+        assert row["values"]["total"] > 0
+    _not_measurable(c7, "no repetition with at least two salient effects in each run")
+
+
+def test_skew_with_too_few_or_identical_repetitions_is_not_measurable(tmp_path, rng):
+    curves = _curves(tmp_path, lambda t, r: 60.0, lambda t, r: 100.0)
+    runs = _runs(rng, skew=True)
+    few = {kind: {k: v for k, v in runs[kind].items() if k[1] < 4} for kind in runs}
+    (c7,) = _rows(measure_claims(curves, few, _setup()), "C7")  # 4 pairs: 1/16 > alpha
+    _not_measurable(c7, "too few repetitions with a difference (4): the test cannot reach p < 0.05")
+    for r in range(REPS):  # with reuse the same effects as without
+        runs["reuse"][("cube->ball", r)] = runs["explore"][("ball", r)]
+    (c7,) = _rows(measure_claims(curves, runs, _setup()), "C7")
+    _not_measurable(c7, "the same distance with and without reuse in every repetition")
 
 
 def test_energy_distance_and_directions():

@@ -93,7 +93,9 @@ def test_one_row_recomputed_by_hand_from_the_parquet_files(hw):
     assert c1["values"]["without_mm"]["median"] == pytest.approx(np.median(without))
     assert c1["values"]["without_mm"]["q3"] == pytest.approx(np.percentile(without, 75))
     assert c1["p_value"] == pytest.approx(stats.mannwhitneyu(with_, without, alternative="less").pvalue)
-    assert c1["holds"] == (c1["p_value"] < 0.05)
+    # two runs a side: the exact test's smallest p is 1/6, so the row gives the p but no verdict
+    assert len(reps) == 2 and c1["status"] == "not measurable" and c1["holds"] is None
+    assert "too few repetitions (2 with reuse, 2 without)" in c1["reason"]
 
     salient = total = 0
     for r in reps:

@@ -3,10 +3,14 @@
 Every row holds the paper's words and where they are, the statistic, the paper's threshold, the
 measured value with its spread over repetitions (median and inter-quartile range), a p-value where
 a test applies, and a status: "holds", "does not hold", "not in this config" (the config has no
-pair or task the claim is about) or "not measurable" (too little data, e.g. no salient effect).
+pair or task the claim is about) or "not measurable", with the reason (`reason`, also at the end of
+the measured text): the statistic cannot be computed or cannot decide (no salient effect, identical
+values where a test ranks them, too few repetitions for the test to reach the threshold).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pandas as pd
@@ -54,20 +58,40 @@ def _fmt(s: dict, unit="", scale=1.0, digits=1) -> str:
             f"{f.format(scale * s['q3'])}] (n = {s['n']})")
 
 
-def _mwu(a, b, alternative) -> float | None:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if a.size < 1 or b.size < 1:
-        return None
-    return float(stats.mannwhitneyu(a, b, alternative=alternative).pvalue)
+def _finite(values) -> np.ndarray:
+    v = np.asarray(values, float)
+    return v[np.isfinite(v)]
 
 
-def _row(cid, subject, statistic, threshold, measured="", values=None, p=None, holds=None, status=None) -> dict:
+def _mwu(a, b, alternative) -> tuple[float | None, str | None]:
+    """One-sided Mann-Whitney U over repetitions, with reuse (a) against without (b): (p, None),
+    or (p or None, why the test gives no verdict)."""
+    a, b = _finite(a), _finite(b)
+    if not a.size or not b.size:
+        return None, f"no run {'with' if not a.size else 'without'} reuse"
+    if np.ptp(np.r_[a, b]) == 0:
+        return None, "every run has the same value, with and without reuse: nothing to rank"
+    p = float(stats.mannwhitneyu(a, b, alternative=alternative).pvalue)
+    if 1.0 / math.comb(a.size + b.size, a.size) >= ALPHA:  # the smallest p the exact test can give
+        return p, (f"too few repetitions ({a.size} with reuse, {b.size} without): the test cannot "
+                   f"reach p < {ALPHA}")
+    return p, None
+
+
+def _row(cid, subject, statistic, threshold, measured="", values=None, p=None, holds=None, status=None,
+         reason=None) -> dict:
+    """A claim's row; a `reason` makes it "not measurable" and ends its measured text."""
     where, words = PAPER[cid]
+    if reason is not None:
+        status = "not measurable"
+        measured = f"{measured}; not measurable: {reason}" if measured else f"not measurable: {reason}"
     if status is None:
         status = "holds" if holds else "does not hold"
+    verdict = status in ("holds", "does not hold")
     return {"id": cid, "subject": subject, "where": where, "paper": words, "statistic": statistic,
             "threshold": threshold, "measured": measured, "values": values or {}, "p_value": p,
-            "holds": holds if status in ("holds", "does not hold") else None, "status": status}
+            "holds": holds if verdict else None, "status": status,
+            "reason": None if verdict else (reason or measured)}
 
 
 def _split(pair: str) -> tuple[str, str]:
@@ -111,11 +135,10 @@ def early_rows(curves, setup) -> list[dict]:
                              measured=f"no {a} \u2192 {b} pair at the same place in this config"))
         for pair in pairs:
             with_, without = _with_without(curves, pair, window)
-            p = _mwu(with_, without, "less")
+            p, reason = _mwu(with_, without, "less")
             v = _error_values(with_, without, window)
             rows.append(_row(cid, pair_title(pair), stat, f"p < {ALPHA}", _error_text(v), v, p,
-                             holds=p is not None and p < ALPHA,
-                             status=None if p is not None else "not measurable"))
+                             holds=reason is None and p < ALPHA, reason=reason))
     return rows
 
 
@@ -136,20 +159,23 @@ def late_rows(curves, setup) -> list[dict]:
             rows.append(_row("C3", f"{target} target", stat, threshold.format(a=ALPHA), status="not in this config",
                              measured=f"no pair with a {target} target at the source's place in this config"))
         for pair in pairs:
-            values, ps, texts = {}, [], []
+            values, ps, texts, reasons = {}, [], [], []
             for name, w in zip(("late", "end"), windows):
                 try:
                     with_, without = _with_without(curves, pair, w)
                 except ValueError:  # no tick in the window (a short run)
                     ps.append(None)
+                    reasons.append(f"{name} window: no evaluation tick in [{w[0]}, {w[1]}]")
                     continue
-                p = _mwu(with_, without, "less")
+                p, reason = _mwu(with_, without, "less")
                 values[name] = {**_error_values(with_, without, w), "p_value": p}
                 ps.append(p)
                 texts.append(f"{_error_text(values[name])}, p = {_p(p)}")
-            if any(p is None for p in ps):
+                if reason is not None:
+                    reasons.append(f"{name} window: {reason}")
+            if reasons:
                 rows.append(_row("C3", pair_title(pair), stat, threshold.format(a=ALPHA), "; ".join(texts), values,
-                                 status="not measurable"))
+                                 reason="; ".join(reasons)))
                 continue
             ok = all(p < ALPHA for p in ps) if maintained else all(p >= ALPHA for p in ps)
             rows.append(_row("C3", pair_title(pair), stat, threshold.format(a=ALPHA), "; ".join(texts), values,
@@ -169,10 +195,10 @@ def detriment_rows(curves, setup) -> list[dict]:
     rows = []
     for pair in setup["dissimilar"]:
         with_, without = _with_without(curves, pair, (1, n))
-        p = _mwu(with_, without, "greater")
+        p, reason = _mwu(with_, without, "greater")
         v = _error_values(with_, without, (1, n))
         rows.append(_row("C4", pair_title(pair), stat, threshold, _error_text(v), v, p,
-                         holds=p is not None and p >= ALPHA, status=None if p is not None else "not measurable"))
+                         holds=reason is None and p >= ALPHA, reason=reason))
     return rows
 
 
@@ -211,8 +237,12 @@ def contact_rows(runs, setup) -> list[dict]:
                       "rates": [None if not np.isfinite(r) else float(r) for r in rates],
                       "interactions_per_run": spread(totals)}
             if pooled is None or per_rep["median"] is None:
-                rows.append(_row(cid, task, stat, threshold, f"no {what} interaction", values,
-                                 status="not measurable"))
+                rows.append(_row(cid, task, stat, threshold, values=values, reason=f"no {what} interaction"))
+                continue
+            if not any(is_salient(e["saliency"]).any() for (name, _), e in runs["explore"].items() if name == task):
+                rows.append(_row(cid, task, stat, threshold, values=values,
+                                 reason=f"no salient effect in any EXPLORE run of {task} (the object is never "
+                                        "touched): no contact rate to compare"))
                 continue
             limit = GOAL_CONTACT_MIN if above else MOTOR_CONTACT_MAX
             passes = (lambda r: r > limit) if above else (lambda r: r <= limit)
@@ -240,6 +270,18 @@ def directions(xy: np.ndarray) -> np.ndarray:
 def resultant_length(units: np.ndarray) -> float:
     """Length of the mean unit vector: 0 for directions spread evenly, 1 for all one way."""
     return float(np.linalg.norm(units.mean(axis=0))) if len(units) else float("nan")
+
+
+def _signed_rank_reason(diffs) -> str | None:
+    """Why the paired one-sided signed-rank test over repetitions gives no verdict, or None."""
+    used = int(np.count_nonzero(diffs))  # the test drops zero differences
+    if not len(diffs):
+        return "no repetition with at least two salient effects in each run"
+    if not used:
+        return "the same distance with and without reuse in every repetition: nothing to rank"
+    if 0.5 ** used >= ALPHA:  # the smallest p the exact one-sided test can give
+        return f"too few repetitions with a difference ({used}): the test cannot reach p < {ALPHA}"
+    return None
 
 
 def skew_rows(runs, setup) -> list[dict]:
@@ -280,10 +322,9 @@ def skew_rows(runs, setup) -> list[dict]:
                 f"(of the (dx, dy) themselves: with {_fmt(values['with_xy_mm'], ' mm')}, "
                 f"without {_fmt(values['without_xy_mm'], ' mm')}); the source's side bias (mean resultant length "
                 f"of its directions, 0 none, 1 all one way) {_fmt(values['source_bias'], digits=2)}")
-        diffs = (a - b)[ok]
-        if not diffs.size or not np.any(diffs):
-            rows.append(_row("C7", pair_title(pair), stat, threshold,
-                             text + "; too few salient effects for a test", values, status="not measurable"))
+        reason = _signed_rank_reason((a - b)[ok])
+        if reason is not None:
+            rows.append(_row("C7", pair_title(pair), stat, threshold, text, values, reason=reason))
             continue
         p = float(stats.wilcoxon(a[ok], b[ok], alternative="less").pvalue)
         rows.append(_row("C7", pair_title(pair), stat, threshold, text, values, p, holds=p < ALPHA))

@@ -45,6 +45,7 @@ capture:
     multicast_address: 239.255.42.99
     command_port: 1510
     data_port: 1511
+    source_ports: null        # the ports Motive sends from; null: command_port and data_port
     rigid_body_id: 1          # the marker as a one-marker rigid body (or set marker_id instead)
     marker_id: null
     connect_timeout_s: 5.0

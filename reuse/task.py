@@ -86,6 +86,9 @@ class Task:
         name = data["name"]
         if not isinstance(name, str) or not name:
             raise ConfigError(f"{source}: 'name' must be a non-empty string")
+        if name in (".", "..") or name != name.strip() or any(c in "/\\" or not c.isprintable() for c in name):
+            raise ConfigError(f"{source}: 'name' is {name!r}, expected a plain name (no slash, control "
+                              "character or surrounding space, not . or ..)")
         where = f"{source}: task '{name}'"
         if data["shape"] not in SHAPES:
             raise ConfigError(f"{where}: 'shape' is {data['shape']!r}, expected one of {list(SHAPES)}")
@@ -183,6 +186,7 @@ def resolve_task(spec: str, tasks_file: str | Path | None = None) -> Task:
     if text not in tasks:
         raise ConfigError(f"unknown task '{text[:80]}', expected one of {sorted(tasks)}")
     return tasks[text]
+
 
 def _check_reachable(task: Task, where: str) -> None:
     """Refuse an object the marker touches at rest, where every path starts and ends (every

@@ -212,6 +212,7 @@ def test_a_lasting_jump_of_the_stream_clock_is_followed_without_a_shift(monkeypa
     ("multicast_address", "10.0.0.9", r"an IPv4 multicast group \(224.0.0.0/4\)"),
     ("local_port", 70000, r"an integer in \[0, 65535\]"),
     ("local_port", -1, r"an integer in \[0, 65535\]"),
+    ("source_ports", 1511, r"null or a list of ports"),
 ])
 def test_bad_natnet_addresses_and_ports_name_the_file_and_key(key, value, expected):
     raw = load_config().to_dict()
@@ -219,6 +220,22 @@ def test_bad_natnet_addresses_and_ports_name_the_file_and_key(key, value, expect
     with pytest.raises(ConfigError, match=rf"^config/hardware.yaml: key 'capture.natnet.{key}' is "
                                           rf"{value!r}, expected {expected}"):
         validate(raw, "config/hardware.yaml")
+
+
+def test_a_source_port_out_of_range_names_its_index():
+    raw = load_config().to_dict()
+    raw["capture"]["natnet"]["source_ports"] = [1511, 70000]
+    with pytest.raises(ConfigError, match=r"^config/hardware.yaml: key 'capture.natnet.source_ports\[1\]' is "
+                                          r"70000, expected an integer in \[1, 65535\]"):
+        validate(raw, "config/hardware.yaml")
+
+
+def test_a_server_answering_from_another_port_is_refused_and_said_so():
+    """source_ports lists the ports Motive sends from; the fake's own port is not in it."""
+    with FakeNatNetServer(lambda t: GENUINE) as server:
+        with pytest.raises(CaptureError, match=r"no NatNet server answered .* packet\(s\) refused from other "
+                                               r"senders or ports"):
+            connect(server, source_ports=[server.command_port + 7], connect_timeout_s=0.3)
 
 
 def test_a_loopback_client_cannot_reach_a_remote_server():
@@ -298,7 +315,7 @@ def test_forged_frames_do_not_reach_the_interaction_and_are_in_its_record(tmp_pa
                     forger.close()
     fk = arm.forward_kinematics(o.recording.q_deg)
     err = np.linalg.norm(o.recording.marker_mm - fk, axis=1)
-    assert np.median(err) < 3.0 and err.max() < 30.0  # no sample jumps to the cube
+    assert np.median(err) < 3.0 and err.max() < 15.0  # no sample jumps to the cube
     genuine = run_marker_path(o.recording.time_s, fk, task).effect
     assert bool(o.effect[2]) == bool(genuine[2])
     with np.load(next(tmp_path.glob(f"{PREFIX}*.npz"))) as z:

@@ -57,7 +57,7 @@ DEFAULTS = {
         "natnet": {
             "server": "127.0.0.1", "local": "127.0.0.1", "local_port": 0, "multicast": False,
             "multicast_address": "239.255.42.99", "command_port": 1510, "data_port": 1511,
-            "rigid_body_id": 1, "marker_id": None, "connect_timeout_s": 5.0,
+            "source_ports": None, "rigid_body_id": 1, "marker_id": None, "connect_timeout_s": 5.0,
         },
         "motive_csv": {
             "directory": "data/hardware/motive", "pattern": "interaction_{index:05d}.csv",
@@ -278,6 +278,11 @@ def validate(data: dict | None, source: str = "hardware config") -> HardwareConf
     for key in ("command_port", "data_port"):
         nn[key] = c.number(f"capture.natnet.{key}", nn[key], 1, 65535, True)
     nn["local_port"] = c.number("capture.natnet.local_port", nn["local_port"], 0, 65535, True)
+    if nn["source_ports"] is not None:
+        if not isinstance(nn["source_ports"], list) or not nn["source_ports"]:
+            c.fail("capture.natnet.source_ports", nn["source_ports"], "null or a list of ports")
+        nn["source_ports"] = [c.number(f"capture.natnet.source_ports[{i}]", v, 1, 65535, True)
+                              for i, v in enumerate(nn["source_ports"])]
     if nn["rigid_body_id"] is not None:
         nn["rigid_body_id"] = c.number("capture.natnet.rigid_body_id", nn["rigid_body_id"], 0, 2**31, True)
     if nn["marker_id"] is not None:

@@ -53,11 +53,13 @@ class NatNetCapture:
     def __init__(self, server="127.0.0.1", local="127.0.0.1", multicast=False,
                  multicast_address="239.255.42.99", command_port=1510, data_port=1511,
                  rigid_body_id: int | None = 1, marker_id: int | None = None,
-                 connect_timeout_s: float = 5.0, local_port: int = 0, clock=time.perf_counter):
+                 connect_timeout_s: float = 5.0, local_port: int = 0, source_ports=None,
+                 clock=time.perf_counter):
         self.rigid_body_id, self.marker_id = rigid_body_id, marker_id
         self.server, self.local, self.local_port = server, local, local_port
         self.multicast, self.multicast_address = multicast, multicast_address
         self.command_port, self.data_port, self.timeout = command_port, data_port, connect_timeout_s
+        self.source_ports = tuple(source_ports or (command_port, data_port))  # Motive's sockets
         self.clock = clock
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -79,24 +81,19 @@ class NatNetCapture:
     @classmethod
     def from_config(cls, natnet: dict, **kw) -> "NatNetCapture":
         keys = ("server", "local", "local_port", "multicast", "multicast_address", "command_port",
-                "data_port", "rigid_body_id", "marker_id", "connect_timeout_s")
+                "data_port", "source_ports", "rigid_body_id", "marker_id", "connect_timeout_s")
         return cls(**{k: natnet[k] for k in keys}, **kw)
 
     @property
     def frames_seen(self) -> int:
         return self.totals["frames"]
 
-    @property
-    def address(self) -> tuple[str, int]:
-        """Where this client receives unicast frames (its command socket)."""
-        return self._command.getsockname()
-
     # -- connection -----------------------------------------------------------------------
-    def _socket(self, host: str, port: int, key: str) -> socket.socket:
+    def _socket(self, host: str, port: int, key: str, shared: bool = False) -> socket.socket:
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
         self._sockets.append(sock)
         try:
-            if port:
+            if shared:  # the multicast group's port, shared with other clients; never a unicast one
                 sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             sock.bind((host, port))
         except OSError as exc:
@@ -105,9 +102,13 @@ class NatNetCapture:
         return sock
 
     def connect(self) -> "NatNetCapture":
+        if self.connected:
+            return self
+        self.protocol, self.failure, self._clock = None, None, ns.FrameClock()
         self._command = self._socket(self.local, self.local_port, "capture.natnet.local / local_port")
         if self.multicast:
-            data = self._socket(self.multicast_address, self.data_port, "capture.natnet.multicast_address / data_port")
+            data = self._socket(self.multicast_address, self.data_port, "capture.natnet.multicast_address / data_port",
+                                shared=True)
             try:
                 data.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
                                 socket.inet_aton(self.multicast_address) + socket.inet_aton(self.local))
@@ -121,9 +122,11 @@ class NatNetCapture:
             while self.protocol is None:
                 left = deadline - time.monotonic()
                 if left <= 0:
+                    refused = self.totals["refused"]
+                    hint = (f"; {refused} packet(s) refused from other senders or ports, see the log" if refused
+                            else ": is Motive streaming?")
                     raise CaptureError(f"no NatNet server answered at {self.server}:{self.command_port} within "
-                                       f"{self.timeout:g} s (capture.natnet.server / command_port): is Motive "
-                                       f"streaming?")
+                                       f"{self.timeout:g} s (capture.natnet.server / command_port){hint}")
                 self._receive(min(left, 0.1))
         except OSError as exc:
             self._close_sockets()
@@ -190,12 +193,13 @@ class NatNetCapture:
                 self.counts[key] += 1
 
     def _packet(self, data: bytes, addr, arrival: float) -> None:
-        if addr[0] != self.server or addr[1] not in (self.command_port, self.data_port):
+        if addr[0] != self.server or addr[1] not in self.source_ports:
             self._count("refused")
             if addr not in self._logged and len(self._logged) < MAX_LOGGED_SENDERS:
                 self._logged.add(addr)
-                log.warning("natnet: refused a packet from %s:%d, not the server %s (ports %d/%d)",
-                            addr[0], addr[1], self.server, self.command_port, self.data_port)
+                log.warning("natnet: refused a packet from %s:%d, not the server %s from port %s "
+                            "(capture.natnet.server / source_ports)", addr[0], addr[1], self.server,
+                            " or ".join(map(str, self.source_ports)))
             return
         try:
             message_id, body = ns.parse(data, self.protocol)

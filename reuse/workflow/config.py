@@ -9,6 +9,7 @@ import functools
 import glob
 import math
 import os
+import re
 from pathlib import Path
 
 import jsonschema
@@ -16,6 +17,7 @@ import yaml
 
 from ..errors import ConfigError
 from ..task import DEFAULT_TASKS_FILE, Task, load_tasks
+from . import safepaths
 from .pairs import Pair
 
 REPO = Path(__file__).resolve().parents[2]
@@ -206,7 +208,9 @@ def error(key: str, message: str, sources: Sources | None = None) -> ConfigError
 
 
 def _with_defaults(validator_class):
-    """A validator that fills in each property's `default` before checking it."""
+    """A validator that fills in each property's `default` before checking it, and reads a
+    pattern's final `$` as the end of the text, as JSON Schema means it (Python's `$` also
+    matches before a final newline)."""
     check_properties = validator_class.VALIDATORS["properties"]
 
     def properties(validator, props, instance, schema):
@@ -216,7 +220,12 @@ def _with_defaults(validator_class):
                     instance[name] = copy.deepcopy(sub["default"])
         yield from check_properties(validator, props, instance, schema)
 
-    return jsonschema.validators.extend(validator_class, {"properties": properties})
+    def pattern(validator, patrn, instance, schema):
+        ends = patrn.endswith("$") and not patrn.endswith("\\$")
+        if isinstance(instance, str) and not re.search(patrn[:-1] + "\\Z" if ends else patrn, instance):
+            yield jsonschema.ValidationError(f"{instance!r} does not match {patrn!r}")
+
+    return jsonschema.validators.extend(validator_class, {"properties": properties, "pattern": pattern})
 
 
 def _key(path) -> str:
@@ -271,6 +280,9 @@ def _known_task(name, tasks, key, sources) -> None:
 def check_semantics(cfg: dict, sources: Sources | None = None) -> None:
     """What the schema cannot say: cross references, budgets, recorded runs on disk."""
     tasks, n, reps = cfg["tasks"], cfg["n"], cfg["repetitions"]
+    problem = safepaths.output_dir_problem(cfg["output_dir"], REPO)
+    if problem:
+        raise error("output_dir", problem, sources)
     if cfg["explore"]["k_boot"] > n:
         raise error("explore.k_boot", f"{cfg['explore']['k_boot']} exceeds n = {n}", sources)
     for name, spec in tasks.items():
@@ -319,10 +331,18 @@ def check_semantics(cfg: dict, sources: Sources | None = None) -> None:
 
 
 def recorded_runs(folder, key, reps, sources: Sources | None = None) -> list[str]:
-    """The recorded run files of a folder, in name order; at least one per repetition."""
+    """The recorded run files of a folder, in name order; at least one per repetition, each
+    with a plain name."""
+    problem = safepaths.path_text_problem(folder)
+    if problem:
+        raise error(key, problem, sources)
     if not os.path.isdir(folder):
         raise error(key, f"folder '{folder}' does not exist", sources)
-    files = sorted(glob.glob(os.path.join(folder, "*.parquet")))
+    files = sorted(glob.glob(os.path.join(glob.escape(folder), "*.parquet")))
+    for f in files:
+        problem = safepaths.run_file_problem(os.path.basename(f))
+        if problem:
+            raise error(key, f"{problem} (in folder '{folder}')", sources)
     if len(files) < reps:
         raise error(key, f"folder '{folder}' holds {len(files)} run files (*.parquet), expected >= {reps}", sources)
     return files[:reps]

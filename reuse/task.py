@@ -147,7 +147,11 @@ def _physics(data, where) -> Physics:
     for key, (lo, hi) in _PHYSICS_RANGES.items():
         if key in data:
             value = _number(data[key], f"{where}.{key}", lo, hi)
-            kwargs[key] = int(value) if key == "solver_iterations" else value
+            if isinstance(Physics.__dataclass_fields__[key].default, int):
+                if not isinstance(data[key], int):
+                    raise ConfigError(f"{where}.{key} is {data[key]!r}, expected an integer")
+                value = data[key]
+            kwargs[key] = value
     return Physics(**kwargs)
 
 

@@ -208,8 +208,9 @@ def error(key: str, message: str, sources: Sources | None = None) -> ConfigError
 
 
 def _with_defaults(validator_class):
-    """A validator that fills in each property's `default` before checking it, and reads a
-    pattern's final `$` as the end of the text, as JSON Schema means it (Python's `$` also
+    """A validator that fills in each property's `default` before checking it, takes an integer
+    to be an int (JSON Schema also lets 2.0 through, which the stages would truncate), and reads
+    a pattern's final `$` as the end of the text, as JSON Schema means it (Python's `$` also
     matches before a final newline)."""
     check_properties = validator_class.VALIDATORS["properties"]
 
@@ -225,7 +226,10 @@ def _with_defaults(validator_class):
         if isinstance(instance, str) and not re.search(patrn[:-1] + "\\Z" if ends else patrn, instance):
             yield jsonschema.ValidationError(f"{instance!r} does not match {patrn!r}")
 
-    return jsonschema.validators.extend(validator_class, {"properties": properties, "pattern": pattern})
+    types = validator_class.TYPE_CHECKER.redefine(
+        "integer", lambda _checker, value: isinstance(value, int) and not isinstance(value, bool))
+    return jsonschema.validators.extend(validator_class, {"properties": properties, "pattern": pattern},
+                                        type_checker=types)
 
 
 def _key(path) -> str:

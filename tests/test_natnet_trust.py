@@ -154,10 +154,10 @@ def test_a_huge_channel_count_fails_before_any_allocation():
     from reuse.hardware.natnet_stream import BadPacket, parse
     from natnet.version import Version
 
-    b = bytearray(struct.pack("<I", 1) + struct.pack("<I", 0) * 6)   # frame 1, no markers ... no labeled
-    b += struct.pack("<I", 1) + struct.pack("<II", 3, 0xFFFFFFFF)     # one force plate, 4 billion channels
+    b = bytearray(struct.pack("<I", 1) + struct.pack("<I", 0) * 5)   # frame 1; no marker sets ... labeled markers
+    b += struct.pack("<I", 1) + struct.pack("<III", 3, 1, 0xFFFFFFFF)  # a force plate channel of 4e9 values
     pkt = struct.pack("<HH", 7, len(b)) + bytes(b)
-    with pytest.raises(BadPacket, match="needs 4 bytes|needs"):
+    with pytest.raises(BadPacket, match=rf"needs {4 * 0xFFFFFFFF} bytes at offset {len(pkt)}, the packet has 0"):
         parse(pkt, Version(3, 1))
 
 
@@ -320,3 +320,21 @@ def test_forged_frames_do_not_reach_the_interaction_and_are_in_its_record(tmp_pa
     assert bool(o.effect[2]) == bool(genuine[2])
     with np.load(next(tmp_path.glob(f"{PREFIX}*.npz"))) as z:
         assert int(z["capture_refused"]) > 50 and int(z["capture_malformed"]) == 0
+
+
+def test_frame_clock_drops_repeats_and_nan_and_follows_a_counter_restart():
+    """The clock on its own: frame numbers that repeat, a NaN timestamp, then Motive's counter
+    and timeline starting again from 0 (a resync, local times kept continuous)."""
+    from reuse.hardware.natnet_stream import FrameClock
+
+    clock = FrameClock()
+    arrival = lambda n: 50.0 + n * PERIOD  # noqa: E731 - a stream with no latency
+    kept = {n: clock.admit(n, n * PERIOD, arrival(n)) for n in range(20)}
+    assert [n for n, s in kept.items() if s is None] == list(range(FrameClock.MIN_STEPS))  # warming up
+    assert clock.admit(19, 19 * PERIOD, arrival(19)) is None          # a repeat
+    assert clock.admit(20, float("nan"), arrival(20)) is None          # no timestamp
+    assert clock.admit(21, 21 * PERIOD, arrival(21)) == pytest.approx(21 * PERIOD)
+    restarted = [clock.admit(k, k * PERIOD, arrival(22 + k)) for k in range(6)]
+    assert restarted[:2] == [None, None] and clock.resyncs == 1
+    np.testing.assert_allclose(restarted[2:], [(22 + k) * PERIOD for k in range(2, 6)], atol=1e-9)
+    assert clock.min_offset == pytest.approx(50.0)

@@ -21,10 +21,10 @@ def register(subparsers) -> None:
     p.add_argument("--noise-ticks", type=float, default=0.0, help="uniform potentiometer noise on present "
                    "position reads, in ticks (default 0)")
     p.add_argument("--seed", type=int, default=0, help="seed of the position noise")
-    p.add_argument("--fault", action="append", default=[], metavar="KIND:ID[xCOUNT][@AFTER]",
-                   help="inject a fault: drop, corrupt, truncate, noise (replies), garble (the instruction), or "
-                        "overload, overheat, voltage (conditions) on servo ID, COUNT times, after AFTER packets addressed "
-                        "to it; repeatable")
+    p.add_argument("--fault", action="append", default=[], metavar="KIND:ID[xCOUNT][@AFTER][=TICKS]",
+                   help="inject a fault: drop, corrupt, truncate, noise (replies), garble (the instruction), "
+                        "overload, overheat, voltage (conditions), or forge=TICKS (a present position reading) on "
+                        "servo ID, COUNT times, after AFTER packets addressed to it; repeatable")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
     p.set_defaults(func=run_emulate_bus)
 

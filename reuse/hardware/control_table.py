@@ -118,6 +118,22 @@ def speed_units(deg_per_s):
     return np.abs(deg_per_s) / 6.0 / SPEED_RPM_PER_UNIT
 
 
+def no_load_ticks_per_s(model: Model) -> float:
+    """The model's no-load speed (at its rated voltage) in ticks/s."""
+    return model.no_load_rpm * 6.0 / DEG_PER_TICK
+
+
+# --- what a present position reading can be -----------------------------------------------
+# A reply with a valid checksum can still be impossible. Between two reads of one servo its
+# position changes by at most its no-load speed times the time from the start of the first read
+# to the end of the second, widened by READ_SPEED_MARGIN: the speed scales with the supply
+# voltage, and at the 24 V the servos accept (HIGHEST_VOLTAGE's factory value) it is 1.3x the
+# rated one (18 V RX-64, 18.5 V RX-28). READ_SLACK_TICKS covers potentiometer jitter and
+# rounding, here and beyond the angle limits (plus the compliance margin, where a servo stops).
+READ_SPEED_MARGIN = 1.5
+READ_SLACK_TICKS = 4
+
+
 def percent_to_torque(pct: float) -> int:
     return int(round(pct / 100.0 * TICKS_MAX))
 

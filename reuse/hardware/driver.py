@@ -8,9 +8,9 @@ then one READ of the present position of each servo (RX firmware has no bulk rea
 
 Safety: commands are clamped to the soft limits and checked for self-collision before they
 move; a timed-out or corrupt reply is retried once (and counted); a servo error bit, a second
-failure, a following error beyond the configured bound, a failing serial port, Ctrl-C, SIGTERM
-or SIGHUP switches the torque off on every servo that still answers before the error
-propagates.
+failure, an impossible reading (reuse/hardware/readings.py), a following error beyond the
+configured bound, a failing serial port, Ctrl-C, SIGTERM or SIGHUP switches the torque off on
+every servo that still answers before the error propagates.
 """
 
 from __future__ import annotations
@@ -26,12 +26,13 @@ from . import control_table as ct
 from .bus import BusError, BusPort, HardwareError, PortFailure, ServoError, usb_latency_timer_ms
 from .config import HardwareConfig
 from .joint_log import JointLog, speed_profile
+from .readings import ReadingCheck, ReadingError
 from .realtime import RealTimeSlots, StopSignals, Terminated
 from ..arm import truncate_self_collisions
 from ..errors import ReuseError
 
-__all__ = ["ArmDriver", "BusError", "HardwareError", "JointLog", "PortFailure", "ServoError", "Terminated",
-           "speed_profile"]
+__all__ = ["ArmDriver", "BusError", "HardwareError", "JointLog", "PortFailure", "ReadingError", "ServoError",
+           "Terminated", "speed_profile"]
 
 BROADCAST_ID = 0xFE
 PROTOCOL = 1.0
@@ -57,6 +58,8 @@ class ArmDriver:
         self.is_open = False
         self.torque_enabled = False
         self.models: list[int] = []
+        self.readings = ReadingCheck(self.ids, self.config.models, self.jm, self.soft,
+                                     self.config.servos["compliance_margin"])
         self.signals = StopSignals()
         self._sync = GroupSyncWrite(self.port, self.ph, ct.GOAL_POSITION, 4)
 
@@ -71,6 +74,7 @@ class ArmDriver:
             self.port.closePort()
             raise HardwareError(f"{self.port_name}: baud rate {self.config.baud_rate} not supported")
         self.is_open = True
+        self.readings.reset()
         self.signals.install()  # SIGTERM and SIGHUP stop the arm as Ctrl-C does
         latency = usb_latency_timer_ms(self.port_name)
         if latency is not None and latency > 2:
@@ -239,13 +243,18 @@ class ArmDriver:
 
     # -- the control loop ---------------------------------------------------------------
     def read_ticks(self) -> tuple[np.ndarray, np.ndarray]:
-        """Present position of every servo (ticks) and the perf_counter mid-time of each read."""
+        """Present position of every servo (ticks) and the perf_counter mid-time of each read;
+        an impossible reading stops the arm."""
         ticks = np.empty(len(self.ids), dtype=np.int64)
         times = np.empty(len(self.ids))
         for j, servo_id in enumerate(self.ids):
             t0 = time.perf_counter()
             ticks[j] = self._read(servo_id, ct.PRESENT_POSITION, 2, "present position")
-            times[j] = 0.5 * (t0 + time.perf_counter())
+            t1 = time.perf_counter()
+            times[j] = 0.5 * (t0 + t1)
+            problem = self.readings.problem(j, int(ticks[j]), t0, t1)
+            if problem:
+                self._fail(ReadingError(problem))
         return ticks, times
 
     def read_deg(self) -> np.ndarray:

@@ -66,7 +66,7 @@ class Servo:
 
     # -- physics ------------------------------------------------------------------------
     def max_ticks_per_s(self) -> float:
-        return ct.ticks_per_second(self.model.no_load_rpm / ct.SPEED_RPM_PER_UNIT)
+        return ct.no_load_ticks_per_s(self.model)
 
     def advance(self, now: float) -> None:
         """Integrate the motion model up to `now` (exact for piecewise-constant goals)."""

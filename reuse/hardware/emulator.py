@@ -13,7 +13,9 @@ Faults are armed per servo and fire after a given number of instruction packets 
 that servo: reply faults (drop, corrupt checksum, truncate, leading noise bytes; garble = the
 instruction arrives corrupted, so the servo answers with its checksum error bit) affect the
 next `count` packets to it, one each; condition faults (overload, overheat, voltage) set the condition, its
-error bit and, per the alarm shutdown register, switch the torque off.
+error bit and, per the alarm shutdown register, switch the torque off; a forged reading
+(`forge`, with a value) replaces the present position in the next `count` replies that carry
+it, with a valid checksum, as a servo with a broken potentiometer or a forged bus would.
 """
 
 from __future__ import annotations
@@ -38,7 +40,8 @@ STALE_PARTIAL_S = 0.010  # a half-received packet older than this is line noise:
 
 REPLY_FAULTS = ("drop", "corrupt", "truncate", "noise", "garble")
 CONDITION_FAULTS = ("overload", "overheat", "voltage")
-FAULT_KINDS = REPLY_FAULTS + CONDITION_FAULTS
+READING_FAULTS = ("forge",)
+FAULT_KINDS = REPLY_FAULTS + CONDITION_FAULTS + READING_FAULTS
 DEFAULT_IDS = robot.SERVO_IDS
 DEFAULT_MODELS = tuple(ct.model_numbers(robot.SERVO_MODELS))
 
@@ -55,24 +58,34 @@ def status_packet(servo_id: int, error: int, params: bytes = b"") -> bytes:
 
 @dataclass
 class Fault:
-    """An injected fault: `kind` on servo `servo_id`, `count` times, after `after` packets."""
+    """An injected fault: `kind` on servo `servo_id`, `count` times, after `after` packets;
+    `value` is the present position (ticks, 0..65535) that a `forge` fault reports."""
 
     kind: str
     servo_id: int
     count: int = 1
     after: int = 0
+    value: int | None = None
 
     def __post_init__(self):
         if self.kind not in FAULT_KINDS:
             raise ReuseError(f"fault kind {self.kind!r} unknown, expected one of {', '.join(FAULT_KINDS)}")
         if self.count < 1 or self.after < 0:
             raise ReuseError(f"fault {self.kind}:{self.servo_id}: count must be >= 1 and after >= 0")
+        if (self.kind in READING_FAULTS) != (self.value is not None) or not 0 <= (self.value or 0) <= 0xFFFF:
+            raise ReuseError(f"fault {self.kind}:{self.servo_id}: value is {self.value!r}, expected "
+                             + ("ticks 0..65535 (forge:ID=TICKS)" if self.kind in READING_FAULTS else "none"))
 
 
 def parse_fault(spec: str) -> Fault:
-    """`KIND:ID[xCOUNT][@AFTER]`, e.g. `drop:3`, `corrupt:2x2@50`, `overload:4@300`."""
+    """`KIND:ID[xCOUNT][@AFTER][=TICKS]`, e.g. `drop:3`, `corrupt:2x2@50`, `overload:4@300`,
+    `forge:2x5@60=1023` (a value only for forge)."""
     try:
         kind, rest = spec.split(":", 1)
+        value = None
+        if "=" in rest:
+            rest, v = rest.split("=", 1)
+            value = int(v)
         after = 0
         if "@" in rest:
             rest, a = rest.split("@", 1)
@@ -81,10 +94,10 @@ def parse_fault(spec: str) -> Fault:
         if "x" in rest:
             rest, c = rest.split("x", 1)
             count = int(c)
-        return Fault(kind.strip(), int(rest), count, after)
+        return Fault(kind.strip(), int(rest), count, after, value)
     except ValueError:
-        raise ReuseError(f"fault {spec!r} is malformed, expected KIND:ID[xCOUNT][@AFTER] "
-                         f"such as drop:3 or overload:4@300") from None
+        raise ReuseError(f"fault {spec!r} is malformed, expected KIND:ID[xCOUNT][@AFTER][=TICKS] "
+                         f"such as drop:3, overload:4@300 or forge:2@60=1023") from None
 
 
 class ServoBus:
@@ -94,6 +107,7 @@ class ServoBus:
         self.servos = servos
         self.faults: list[Fault] = []
         self._reply_faults: dict[int, list[str]] = {}
+        self._forged: dict[int, list[int]] = {}  # present positions to report instead, per servo
         self._buf = bytearray()
         self._last_rx = 0.0
         self.packets = 0
@@ -116,6 +130,7 @@ class ServoBus:
     def clear_faults(self) -> None:
         self.faults.clear()
         self._reply_faults.clear()
+        self._forged.clear()
         for s in self.servos:
             s.overheat = s.undervoltage = s.overload = False
 
@@ -177,6 +192,7 @@ class ServoBus:
             pass
         elif inst == INST_READ and len(params) == 2:
             error, data = servo.read(params[0], params[1])
+            data = self._forge(ident, params[0], data)
         elif inst == INST_WRITE and len(params) >= 2:
             error = servo.write(params[0], params[1:])
         elif inst == INST_REG_WRITE and len(params) >= 2:
@@ -236,7 +252,18 @@ class ServoBus:
                 servo.overheat = True
             elif fault.kind == "voltage":
                 servo.undervoltage = True
+            elif fault.kind == "forge":
+                self._forged.setdefault(servo.id, []).extend([fault.value] * fault.count)
             servo._refresh_present(0.0)
+
+    def _forge(self, servo_id: int, addr: int, data: bytes) -> bytes:
+        """A pending forged reading replaces the present position in a READ that covers it."""
+        pending = self._forged.get(servo_id)
+        k = ct.PRESENT_POSITION - addr
+        if not pending or k < 0 or k + 2 > len(data):
+            return data
+        value = pending.pop(0)
+        return data[:k] + bytes([value & 0xFF, value >> 8]) + data[k + 2:]
 
     def _apply_reply_fault(self, servo_id: int, reply: bytes) -> bytes | None:
         pending = self._reply_faults.get(servo_id)

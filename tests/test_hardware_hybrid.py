@@ -17,6 +17,7 @@ import pytest
 from reuse import arm, dmp
 from reuse.environment import SimEnvironment
 from reuse.errors import RunFileError
+from reuse.hardware import capture as cap
 from reuse.hardware import control_table as ct
 from reuse.hardware.config import load_config, validate
 from reuse.hardware.driver import ServoError
@@ -203,15 +204,14 @@ def test_a_journal_folder_is_shared_by_tasks_without_mixing_them(task, commands,
 def test_motive_csv_capture_source(task, commands, emulator, tmp_path):
     """A Motive take per interaction: a 'camera' thread samples the emulated arm's true tip at
     ~120 Hz in a rotated mocap frame (metres, Y up) from before the move, with an occlusion, and
-    exports the take when it ends; the environment waits for the file, calibrates it, aligns it
-    on the FK path and replays it."""
+    exports the take when it ends, on Motive's exact 120 Hz frame times; the environment waits
+    for the file, checks it, calibrates it, aligns it on the FK path and replays it."""
     m = np.eye(4)
     m[:3, :3] = [[0, 0, 1], [1, 0, 0], [0, 1, 0]]  # mocap Y up -> base Z up
     m[:3, 3] = [50.0, 0.0, -20.0]
     raw = load_config().to_dict()
     raw["capture"].update(source="motive-csv", calibration={"matrix": m.tolist()})
     raw["capture"]["motive_csv"].update(directory=str(tmp_path / "motive"), wait_s=20.0)
-    raw["capture"]["max_gap_s"] = 0.5  # this 'camera' is a Python thread: on a loaded machine it stalls
     config = validate(raw)
     (tmp_path / "motive").mkdir()
     jm = config.joint_map
@@ -221,11 +221,13 @@ def test_motive_csv_capture_source(task, commands, emulator, tmp_path):
         while time.perf_counter() - start < 3.2:
             now = time.perf_counter() - start
             tip = arm.forward_kinematics(jm.to_deg(np.array([s.pos for s in emulator.bus.servos])))
-            p.append(np.full(3, np.nan) if 1.2 < now < 1.25 else (tip - m[:3, 3]) @ m[:3, :3])
+            p.append((tip - m[:3, 3]) @ m[:3, :3])
             t.append(now)
             time.sleep(1 / 120.0)
-        write_motive_csv(tmp_path / "motive" / "interaction_00000.csv", np.array(t), np.array(p) / 1000.0,
-                         units="Meters")
+        frames = np.arange(0.0, t[-1], 1 / 120.0)  # a Python thread's samples on Motive's frame clock
+        p = cap.resample(np.array(t), np.array(p), frames)
+        p[(frames > 1.2) & (frames < 1.25)] = np.nan
+        write_motive_csv(tmp_path / "motive" / "interaction_00000.csv", frames, p / 1000.0, units="Meters")
 
     with env_for(task, emulator, tmp_path / "journal", config=config) as env:
         thread = threading.Thread(target=camera)

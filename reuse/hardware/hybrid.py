@@ -20,10 +20,11 @@ from pathlib import Path
 import numpy as np
 
 from . import capture as cap
+from . import capture_bounds as bounds
 from .config import HardwareConfig, load_config
 from .driver import ArmDriver
 from .journal import InteractionJournal
-from .motive import read_motive_csv
+from .motive import check_frames, read_motive_csv
 from .. import arm, dmp
 from ..environment import Outcome, Recording
 from ..scene import run_marker_path
@@ -59,8 +60,8 @@ class _NatNetSource:
 
     def end(self, index, log, duration_s, rate_hz):
         t, p = self.client.stop()
-        path, _ = cap.mocap_path(t - log.start_perf_s, p, self.calibration, duration_s, rate_hz,
-                                 self.max_gap, 0.0, source="natnet")
+        path, _ = bounds.mocap_path(t - log.start_perf_s, p, self.calibration, duration_s, rate_hz,
+                                    self.max_gap, 0.0, cap.fk_path(log, duration_s, rate_hz), source="natnet")
         counts = {f"capture_{k}": v for k, v in self.client.counts.items()}  # refused, malformed, ...
         return path, {"capture_time_s": t - log.start_perf_s, "capture_mm": p, **counts}
 
@@ -89,9 +90,10 @@ class _MotiveCsvSource:
                                        f"capture.motive_csv.wait_s = {self.mc['wait_s']:g} s")
             time.sleep(0.2)
         take = read_motive_csv(path, self.mc["marker"])
+        check_frames(take, str(path), self.max_gap)
         reference = cap.fk_path(log, duration_s, rate_hz)
-        marker, offset = cap.mocap_path(take.time_s, take.position_mm, self.calibration, duration_s, rate_hz,
-                                        self.max_gap, self.mc["time_offset_s"], reference, source=str(path))
+        marker, offset = bounds.mocap_path(take.time_s, take.position_mm, self.calibration, duration_s, rate_hz,
+                                           self.max_gap, self.mc["time_offset_s"], reference, source=str(path))
         return marker, {"capture_time_s": take.time_s - offset, "capture_mm": take.position_mm,
                         "capture_offset_s": offset}
 

@@ -6,11 +6,16 @@ label sits in the first or second cell (`Type`, `Name`, `ID`, optionally `Parent
 data kinds (`Rotation`, `Position`, `Mean Marker Error`, ...), the axis row starting with
 `Frame,Time (Seconds)`, and one row per frame. Occluded values are empty cells. Exports
 without a `Length Units` entry are in metres, Motive's default.
+
+`check_frames` holds a take to what Motive writes: one row per frame at the header's frame
+rate, so missing rows are a gap like occluded ones.
 """
 
 from __future__ import annotations
 
 import csv
+import io
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +25,10 @@ from .capture import CaptureError
 
 UNIT_TO_MM = {"meters": 1000.0, "centimeters": 10.0, "millimeters": 1.0}
 TRACK_TYPES = ("Rigid Body", "Marker")
+RATE_KEYS = ("Export Frame Rate", "Capture Frame Rate")  # the first present is the take's rate
+# Motive's time column is frame number / export rate, printed to 1 us: the frames' spacing
+# matches the header's rate far closer than this.
+RATE_TOLERANCE = 0.01
 
 
 @dataclass
@@ -43,10 +52,19 @@ def read_motive_csv(path, marker: str | None = None) -> MotiveTake:
     """Position track of `marker` (a Name in the export), or of its only rigid body / marker."""
     path = Path(path)
     try:
-        with open(path, newline="", encoding="utf-8-sig") as fh:
-            rows = list(csv.reader(fh))
+        data = path.read_bytes()
     except OSError as exc:
         raise CaptureError(f"{path}: cannot read the Motive export ({exc.strerror})") from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise CaptureError(f"{path}: line {line} is not UTF-8 text (byte 0x{data[exc.start]:02x}), expected "
+                           f"a Motive CSV export") from None
+    try:
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise CaptureError(f"{path}: not a CSV file ({exc}), expected a Motive CSV export") from None
     if not rows or not rows[0] or rows[0][0].strip() != "Format Version":
         raise CaptureError(f"{path}: line 1 does not start with 'Format Version', expected a Motive CSV "
                            f"export with header information enabled")
@@ -107,26 +125,63 @@ def read_motive_csv(path, marker: str | None = None) -> MotiveTake:
         if not any(x.strip() for x in r):
             continue
         line = axis_line + 2 + i
-        try:
-            times[n] = float(r[1])
-        except (ValueError, IndexError):
+        times[n] = _finite(cell(r, 1))
+        if math.isnan(times[n]):
             raise CaptureError(f"{path}: line {line} column 'Time (Seconds)' is "
-                               f"{cell(r, 1)!r}, expected a number") from None
+                               f"{cell(r, 1)!r}, expected a number of seconds")
         for k, c in enumerate(cols):
             v = cell(r, c)
             if v:
-                try:
-                    pos[n, k] = float(v) * scale
-                except ValueError:
+                pos[n, k] = _finite(v) * scale
+                if math.isnan(pos[n, k]):
                     raise CaptureError(f"{path}: line {line} column {c + 1} ({name} {'XYZ'[k]}) is {v!r}, "
-                                       f"expected a number or an empty cell") from None
+                                       f"expected a number or an empty cell")
         n += 1
     times, pos = times[:n], pos[:n]
     pos[~np.isfinite(pos).all(axis=1)] = np.nan  # a frame with any axis missing is occluded
     if n and np.any(np.diff(times) <= 0):
         raise CaptureError(f"{path}: column 'Time (Seconds)' is not increasing")
-    rate = meta.get("Export Frame Rate") or meta.get("Capture Frame Rate")
-    return MotiveTake(times, pos, name, typ, float(rate) if rate else None, meta)
+    rate = None
+    key = next((k for k in RATE_KEYS if meta.get(k)), None)
+    if key is not None:
+        rate = _finite(meta[key])
+        if not rate > 0:
+            raise CaptureError(f"{path}: metadata '{key}' is {meta[key]!r}, expected a positive number of "
+                               f"frames per second")
+    return MotiveTake(times, pos, name, typ, rate, meta)
+
+
+def _finite(text: str) -> float:
+    """The number in a cell, NaN unless it is a finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        return math.nan
+    return value if math.isfinite(value) else math.nan
+
+
+def check_frames(take: MotiveTake, source: str, max_gap_s: float) -> None:
+    """A take is one row per frame at its header's rate: refuse one whose frames are spaced
+    otherwise, or that misses frames for longer than `max_gap_s` (capture.max_gap_s)."""
+    key = next((k for k in RATE_KEYS if take.metadata.get(k)), None)
+    if take.frame_rate_hz is None:
+        raise CaptureError(f"{source}: metadata has no {' or '.join(map(repr, RATE_KEYS))}, expected the take's "
+                           f"frame rate in Motive's header")
+    period = 1.0 / take.frame_rate_hz
+    if period > max_gap_s:
+        raise CaptureError(f"{source}: metadata '{key}' is {take.frame_rate_hz:g} Hz, frames {period:g} s apart, "
+                           f"more than capture.max_gap_s = {max_gap_s:g} s")
+    if len(take.time_s) < 2:
+        raise CaptureError(f"{source}: {len(take.time_s)} frame(s), expected a take")
+    spacing = np.diff(take.time_s)
+    typical = float(np.median(spacing))
+    if abs(typical - period) > RATE_TOLERANCE * period:
+        raise CaptureError(f"{source}: frames are {typical:.6f} s apart (median), expected {period:.6f} s from "
+                           f"the metadata's '{key}' of {take.frame_rate_hz:g} Hz")
+    worst = int(np.argmax(spacing))
+    if spacing[worst] > max_gap_s:
+        raise CaptureError(f"{source}: no frame for {spacing[worst]:.3f} s after t = {take.time_s[worst]:.3f} s "
+                           f"(frames missing), longer than capture.max_gap_s = {max_gap_s:g} s")
 
 
 def write_motive_csv(path, time_s, position, name: str = "Tip", kind: str = "Rigid Body",
@@ -156,4 +211,6 @@ def write_motive_csv(path, time_s, position, name: str = "Tip", kind: str = "Rig
             lines.append(f"{i},{t:.6f},{rot},{xyz},{err}")
         else:
             lines.append(f"{i},{t:.6f},{xyz}")
-    Path(path).write_text("\n".join(lines) + "\n")
+    part = Path(f"{path}.part")  # then renamed: a reader waiting for `path` never sees half a take
+    part.write_text("\n".join(lines) + "\n")
+    part.replace(path)

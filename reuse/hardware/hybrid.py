@@ -146,6 +146,11 @@ class HybridEnvironment:
         if stored is not None:
             self.replayed_from_journal += 1
             return _outcome_from_journal(stored)
+        with self.driver.signals.shielded():  # a stop once the arm has moved waits for the record
+            return self._play(x)
+
+    def _play(self, x) -> Outcome:
+        """Play `x` on the arm and journal it; a stop signal cuts only the motion itself."""
         time_s, q = dmp.joint_trajectories(x, self.dmp_params)
         q, truncation = arm.truncate_self_collisions(q, rate_hz=self.dmp_params.rate_hz)
         index = len(self.journal)
@@ -154,8 +159,9 @@ class HybridEnvironment:
                  "hold_index": truncation.hold_index}
         log = None
         try:
-            self.source.begin(index)
-            log = self.driver.play(time_s, q)
+            with self.driver.signals.interruptible():  # the arm moving stops at once
+                self.source.begin(index)
+                log = self.driver.play(time_s, q)
             duration = float(time_s[-1] - time_s[0])
             path, raw = self.source.end(index, log, duration, self.rate_hz)
             result = run_marker_path(path.time_s, path.marker_mm, self.task, prefilter=self.prefilter, record=True)

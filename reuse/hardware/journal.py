@@ -3,13 +3,15 @@
 Each file holds the command, the planned trajectory, the driver's joint log, the raw capture,
 the marker path replayed in the scene, the effect and a JSON record (status, error, task,
 stats). It is written (temp file, fsync, rename) before `execute` returns, so a crash, a servo
-fault or Ctrl-C loses no finished interaction. Reopening the journal indexes finished
-interactions by the SHA-256 of (command, task): when a resumed run asks for a command that was
-already played for that task, the environment returns the journalled outcome instead of moving
-the arm again. Files are named hardware_interaction_NNNNNN.npz and numbered across the folder,
-so a folder can be shared by runs of several tasks and by the run files themselves. Opening
-with resume=False moves this task's entries into a `hardware_archive_<UTC time>/` subfolder
-(nothing is deleted) and starts afresh.
+fault or Ctrl-C loses no finished interaction; the temp file of a write cut short by a SIGKILL
+is removed when the folder is next opened (one run writes a folder at a time). Reopening the
+journal indexes finished interactions by the SHA-256 of (command, task): when a resumed run
+asks for a command that was already played for that task, the environment returns the
+journalled outcome instead of moving the arm again. Files are named
+hardware_interaction_NNNNNN.npz and numbered across the folder, so a folder can be shared by
+runs of several tasks and by the run files themselves. Opening with resume=False moves this
+task's entries into a `hardware_archive_<UTC time>/` subfolder (nothing is deleted) and starts
+afresh.
 """
 
 from __future__ import annotations
@@ -59,6 +61,8 @@ class InteractionJournal:
         self.dir.mkdir(parents=True, exist_ok=True)
         self.task = task
         self.task_key = task_key(task)
+        for stale in self.dir.glob(f".{PREFIX}*"):  # the temp file of a write a SIGKILL cut short
+            stale.unlink(missing_ok=True)
         files = sorted(self.dir.glob(f"{PREFIX}*.npz"))
         records = {f: _record(f) for f in files}
         if not resume:

@@ -4,7 +4,8 @@
 measures the same generator with no bus work as its baseline. `StopSignals` turns SIGTERM
 (what `timeout`, `scancel` and systemd send) and SIGHUP (a closed terminal) into `Terminated`,
 a KeyboardInterrupt, so that they stop the arm exactly as Ctrl-C does, and holds every stop
-signal, Ctrl-C included, back while the torque is being switched off.
+signal, Ctrl-C included, back while the torque is being switched off or an interaction that
+was played is being recorded.
 """
 
 from __future__ import annotations
@@ -60,14 +61,20 @@ class Terminated(KeyboardInterrupt):
 class StopSignals:
     """While installed, SIGINT raises KeyboardInterrupt and the first SIGTERM or SIGHUP raises
     Terminated in the main thread (later ones are ignored: the arm is already stopping). Inside
-    `shielded()` a signal is held back and raised when the block ends. Installs only over the
-    default handlers, and only from the main thread, so an application's own are left alone."""
+    `shielded()` a signal is held back and raised when the outermost shield ends; inside
+    `interruptible()` (within a shield) it is raised at once. Installs only over the default
+    handlers, and only from the main thread, so an application's own are left alone."""
 
     def __init__(self):
         self._previous: dict[int, object] = {}
-        self._depth = 0
+        self._blocks: list[bool] = []  # open blocks, innermost last: True shielded, False interruptible
         self._pending: int | None = None
         self.received: int | None = None  # the first stop signal other than SIGINT
+
+    @property
+    def pending(self) -> int | None:
+        """The signal held back by a shield, if any."""
+        return self._pending
 
     def _raise(self, signum: int):
         if signum == signal.SIGINT:
@@ -76,8 +83,13 @@ class StopSignals:
             self.received = signum
             raise Terminated(signum)
 
+    def _raise_pending(self):
+        if self._pending is not None:
+            signum, self._pending = self._pending, None
+            self._raise(signum)
+
     def _handler(self, signum, frame):
-        if self._depth:
+        if self._blocks and self._blocks[-1]:
             if self._pending is None:
                 self._pending = signum
             return
@@ -101,13 +113,25 @@ class StopSignals:
 
     @contextmanager
     def shielded(self):
-        """Hold back SIGINT and the stop signals: switching the torque off must not itself be
-        interrupted. A signal that came meanwhile is raised when the block ends."""
-        self._depth += 1
+        """Hold back SIGINT and the stop signals: switching the torque off, or recording what
+        the arm did, must not itself be interrupted. A signal that came meanwhile is raised when
+        the outermost shield ends (a shield inside `interruptible()` ends the motion, so its
+        signal waits for the record too)."""
+        self._blocks.append(True)
         try:
             yield
         finally:
-            self._depth -= 1
-            if not self._depth and self._pending is not None:
-                signum, self._pending = self._pending, None
-                self._raise(signum)
+            self._blocks.pop()
+            if not any(self._blocks):
+                self._raise_pending()
+
+    @contextmanager
+    def interruptible(self):
+        """Inside a shield, the part a stop must cut at once: the arm moving. A signal held
+        since the shield began is raised on entry."""
+        self._blocks.append(False)
+        try:
+            self._raise_pending()
+            yield
+        finally:
+            self._blocks.pop()

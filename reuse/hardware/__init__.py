@@ -4,5 +4,6 @@ Modules: control_table (addresses, units), emulator and emulated_servo (byte-lev
 driver (the arm on dynamixel-sdk) with bus (serial port, errors), joint_log (what a trajectory
 did) and realtime (the slot clock, stop signals), config (config/hardware.yaml; the IDs and
 models are reuse/robot.py's), capture / motive / natnet_client (tip path sources; natnet_stream:
-what a NatNet packet must pass), journal (per-interaction records), hybrid (the environment), replay (`reuse replay`).
+what a NatNet packet must pass), journal (per-interaction records), hybrid (the environment),
+replay (`reuse replay`).
 """

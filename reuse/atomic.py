@@ -5,7 +5,7 @@ Any OS error while writing (disk full, read-only folder, name too long) becomes 
 line naming the target; `check_output` tries the same temp file before a run does any work.
 
 No temp file outlives its write: it is removed on any exception (Ctrl-C and SystemExit included),
-a SIGTERM during the write becomes an exception (`Terminated`) so that happens too, and the
+a SIGTERM during the write becomes SystemExit (`Terminated`) so that happens too, and the
 writer holds an flock on it, so the next write of the same target removes the ones whose writer
 was killed outright (SIGKILL) and leaves those still being written.
 """
@@ -29,12 +29,13 @@ _NAME_MAX = 255  # bytes per file name on the usual file systems
 _RANDOM = r"[a-z0-9_]{8}"  # the part tempfile.mkstemp adds between prefix and suffix
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM during a write; `signum` gives the shell's exit status 128 + signum."""
+class Terminated(SystemExit):
+    """SIGTERM during a write: the process ends with the status a death by it gives (143), after
+    the `finally` blocks (the temp file's removal among them) have run."""
 
     def __init__(self, signum: int):
         self.signum = signum
-        super().__init__(f"terminated by {signal.Signals(signum).name}")
+        super().__init__(128 + signum)
 
 
 def _umask() -> int:

@@ -6,6 +6,9 @@ parse, and the plotting stack (matplotlib, pandas, scipy.stats) takes seconds to
 """
 
 import importlib
+import sys
+
+from ..errors import ReuseError
 
 _HOME = {
     "claims": ("claims_markdown", "measure_claims"),
@@ -27,3 +30,16 @@ def __getattr__(name):
 
 def __dir__():
     return sorted(set(globals()) | set(__all__))
+
+
+def _one_line_errors(kind, value, tb):
+    """A workflow script ends on a ReuseError (disk full, a bad input) with its one line, as the
+    command line does, instead of a traceback."""
+    if issubclass(kind, ReuseError):
+        print(f"error: {value}", file=sys.stderr, flush=True)
+    else:
+        sys.__excepthook__(kind, value, tb)
+
+
+if "snakemake" in vars(sys.modules.get("__main__", sys)) and sys.excepthook is sys.__excepthook__:
+    sys.excepthook = _one_line_errors  # only in a Snakemake script's process, which injects `snakemake`

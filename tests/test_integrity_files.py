@@ -169,3 +169,53 @@ def test_sizes_that_cannot_fit_are_refused_before_any_work(run_file, tmp_path, c
                  "--saliency-cells", str(10**22)]) == 2
     _one_line(capsys, "cells, expected at most 9.22e+18")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.parquet"]
+
+
+def _page_setup(tmp_path):
+    intro = tmp_path / "intro.md"
+    intro.write_text("Intro.\n")
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    beside = docs / "fig.png"
+    beside.write_bytes(b"an unrelated file beside the page")
+    frag = tmp_path / "plots"
+    frag.mkdir()
+    (frag / "fig.png").write_bytes(b"the fragment's figure")
+    secret = tmp_path / "secret"
+    secret.mkdir()
+    (secret / "passwd.png").write_bytes(b"a file outside the fragment's folder")
+    return intro, docs, beside, frag
+
+
+def test_results_sections_are_plain_words_and_links_stay_in_the_fragments_folder(tmp_path, capsys):
+    intro, docs, beside, frag = _page_setup(tmp_path)
+    (frag / "results.md").write_text("### Figures\n\n![a figure](fig.png)\n")
+    page = docs / "results.md"
+    for name in ("..", ".", "a/b", ".hidden"):
+        assert main(["results", f"{name}={frag / 'results.md'}", "--out", str(page), "--intro", str(intro)]) == 2
+        _one_line(capsys, f"section name '{name}': expected a plain word")
+    assert beside.read_bytes() == b"an unrelated file beside the page" and not page.exists()
+    (frag / "link.png").symlink_to(tmp_path / "secret" / "passwd.png")
+    for link in ("../secret/passwd.png", "sub/../../secret/passwd.png", "link.png"):
+        (frag / "bad.md").write_text(f"![x]({link})\n")
+        assert main(["results", f"default={frag / 'bad.md'}", "--out", str(page), "--intro", str(intro)]) == 2
+        _one_line(capsys, f"image '{link}' leaves the fragment's folder")
+    assert not page.exists() and not (docs / "results").exists()
+    assert main(["results", f"default={frag / 'results.md'}", "--out", str(page), "--intro", str(intro)]) == 0
+    assert (docs / "results" / "default" / "fig.png").read_bytes() == b"the fragment's figure"
+    assert "![a figure](results/default/fig.png)" in page.read_text()
+    assert beside.read_bytes() == b"an unrelated file beside the page"
+
+
+def test_results_page_out_and_inputs_are_checked(tmp_path, capsys):
+    intro, docs, beside, frag = _page_setup(tmp_path)
+    (frag / "results.md").write_text("### Figures\n\n![a figure](fig.png)\n")
+    fifo = docs / "results.md"
+    os.mkfifo(fifo)
+    _refused(_cli("results", f"default={frag / 'results.md'}", "--out", fifo, "--intro", intro),
+             "results.md: the output is a FIFO")  # in a child: writing a FIFO blocks
+    os.mkfifo(frag / "pipe.png")
+    (frag / "pipe.md").write_text("![x](pipe.png)\n")
+    assert main(["results", f"default={frag / 'pipe.md'}", "--out", str(docs / "page.md"),
+                 "--intro", str(intro)]) == 2
+    _one_line(capsys, "pipe.png")

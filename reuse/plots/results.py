@@ -11,13 +11,16 @@ the fragment's folder; that is the whole interface for adding a section.
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 from pathlib import Path
 
 import yaml
 
+from ..atomic import atomic_path
 from ..errors import ReuseError
+from ..safefile import check_input, read_text
 
 FIGURES = (
     ("fig5_error", "Fig. 5 analogue: error of the target task with and without reuse (median, IQR)"),
@@ -27,6 +30,8 @@ FIGURES = (
     ("coverage", "Coverage of salient effects with and without reuse"),
 )
 _IMAGE = re.compile(r"!\[([^\]]*)\]\(([^)\s]+)\)")
+SECTION_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")  # a plain word: it names a folder beside the page
+TEXT_MAX_BYTES = 2**20  # a fragment, the intro, the reasons: a page of text
 
 
 class ResultsError(ReuseError):
@@ -38,11 +43,7 @@ REASONS = "workflow/report/reasons.yaml"
 
 def load_reasons(path) -> dict:
     """Reasons found for claims that do not hold: {"C6": text, "C3 cube \u2192 ball": text}."""
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise ResultsError(f"{path}: cannot read the reasons file ({exc.strerror})") from None
-    return parse_reasons(text, path)
+    return parse_reasons(read_text(path, TEXT_MAX_BYTES, "the reasons file", ResultsError), path)
 
 
 def parse_reasons(text: str, name=REASONS) -> dict:
@@ -108,13 +109,15 @@ def assemble(sections, out, command: str = COMMAND, intro=INTRO) -> str:
     """Write `out`: the header, the intro file, then one `## name` section per (name, fragment);
     images go to <out dir>/results/<name>/. A missing fragment becomes a section saying so."""
     out = Path(out)
-    try:
-        parts = [HEADER.format(command=command, intro=intro, reasons=REASONS), Path(intro).read_text()]
-    except OSError:
-        raise ResultsError(f"{intro}: the intro file of the results page is missing") from None
+    if not Path(intro).exists():
+        raise ResultsError(f"{intro}: the intro file of the results page is missing")
+    parts = [HEADER.format(command=command, intro=intro, reasons=REASONS),
+             read_text(intro, TEXT_MAX_BYTES, "the intro file of the results page", ResultsError)]
+    for name, _ in sections:
+        if not SECTION_NAME.fullmatch(name):
+            raise ResultsError(f"section name '{name}': expected a plain word of letters, digits, '_' or '-' "
+                               f"(it names the folder results/{name} beside the page)")
     for name, fragment in sections:
-        if not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
-            raise ResultsError(f"section name '{name}': expected letters, digits, '_', '.' or '-'")
         fragment = Path(fragment)
         parts.append(f"## {name}\n")
         if not fragment.is_file():
@@ -122,13 +125,13 @@ def assemble(sections, out, command: str = COMMAND, intro=INTRO) -> str:
             continue
         parts.append(_with_images(fragment, out, name))
     text = "\n".join(parts)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
+    with atomic_path(out, suffix=".md") as tmp:
+        tmp.write_text(text)
     return text
 
 
 def _with_images(fragment: Path, out: Path, name: str) -> str:
-    text = fragment.read_text()
+    text = read_text(fragment, TEXT_MAX_BYTES, "the results fragment", ResultsError)
     if re.search(r"^#{1,2} ", text, re.M):
         raise ResultsError(f"{fragment}: a fragment's headings start at '###' (the section heading is added)")
     folder = out.parent / "results" / name
@@ -138,10 +141,15 @@ def _with_images(fragment: Path, out: Path, name: str) -> str:
         if re.match(r"[a-z]+://", link) or link.startswith("/"):
             return match.group(0)
         src = fragment.parent / link
+        home, real = Path(os.path.realpath(fragment.parent)), Path(os.path.realpath(src))
+        if ".." in Path(link).parts or home not in real.parents:
+            raise ResultsError(f"{fragment}: image '{link}' leaves the fragment's folder, expected a path "
+                               f"inside {fragment.parent}")
         if not src.is_file():
             raise ResultsError(f"{fragment}: image '{link}' not found next to it (expected {src})")
-        folder.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(src, folder / src.name)
+        check_input(src, f"image '{link}' of {fragment}", ResultsError)
+        with atomic_path(folder / src.name, suffix=src.suffix) as tmp:
+            shutil.copyfile(src, tmp)
         return f"![{caption}](results/{name}/{src.name})"
 
     return _IMAGE.sub(copy, text)

@@ -39,7 +39,7 @@ from .natnet_stream import NAT_CONNECT, NAT_FRAMEOFDATA, NAT_KEEPALIVE, NAT_SERV
 
 log = logging.getLogger(__name__)
 KEEPALIVE_S = 1.0          # unicast keep-alive period
-MAX_LOGGED_SENDERS = 8     # refused senders named in the log, then only counted
+MAX_LOGGED_SENDERS = 8     # refused senders (and malformed packets) logged, the rest only counted
 PROTOCOLS = (Version(2), Version(4, 2))  # what the natnet parsers read: 2.0 <= version < 4.2
 
 
@@ -205,7 +205,8 @@ class NatNetCapture:
             message_id, body = ns.parse(data, self.protocol)
         except ns.BadPacket as exc:
             self._count("malformed")
-            log.warning("natnet: skipped a malformed packet from the server (%s)", exc)
+            if self.totals["malformed"] <= MAX_LOGGED_SENDERS:  # a burst is counted, not logged
+                log.warning("natnet: skipped a malformed packet from the server (%s)", exc)
             return
         if message_id == NAT_SERVERINFO:
             version = body.nat_net_protocol_version
@@ -260,7 +261,7 @@ class NatNetCapture:
             raise CaptureError(f"NatNet: the receive loop stopped ({self.failure})")
         skipped = {k: v for k, v in self.counts.items() if k != "frames" and v}
         if skipped:
-            log.warning("natnet: this recording skipped %s of %d frames from the server",
+            log.warning("natnet: this recording skipped packets: %s (and took %d frames from the server)",
                         ", ".join(f"{v} {k}" for k, v in skipped.items()), self.counts["frames"])
         return t, p
 

@@ -3,7 +3,7 @@
 The receive loop of `natnet_client.NatNetCapture` passes every datagram through three checks,
 each of which skips and counts a bad packet instead of stopping the capture:
 
-- the sender: only the configured server address, from its command or data port;
+- the sender (checked by the client): only the server's address, from one of its source ports;
 - the bytes: the header's size must match the datagram, and the frame is parsed (by the
   `natnet` package's parsers) over a buffer that refuses to read past its end, so a truncated
   packet or one claiming 0xFFFFFFFF bodies or channels fails at once, without a large allocation;

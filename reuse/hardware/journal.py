@@ -4,7 +4,8 @@ Each file holds the command, the planned trajectory, the driver's joint log, the
 the marker path replayed in the scene, the effect and a JSON record (status, error, task,
 stats). It is written (temp file, fsync, rename) before `execute` returns, so a crash, a servo
 fault or Ctrl-C loses no finished interaction; the temp file of a write cut short by a SIGKILL
-is removed when the folder is next opened (one run writes a folder at a time). Reopening the
+is removed when the folder is next opened (one run writes a folder at a time). A file whose
+bytes fail the zip's CRC-32 of a member (a flipped bit) is refused in one line. Reopening the
 journal indexes finished interactions by the SHA-256 of (command, task): when a resumed run
 asks for a command that was already played for that task, the environment returns the
 journalled outcome instead of moving the arm again. Files are named
@@ -20,11 +21,13 @@ import datetime as _dt
 import hashlib
 import json
 import os
+import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from ..atomic import atomic_path
+from ..errors import RunFileError
 
 PREFIX = "hardware_interaction_"  # cannot clash with a run's own files in a shared folder
 
@@ -50,9 +53,24 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
+def _load(path: Path) -> dict:
+    """Every array of one file and its parsed record. Reading each member checks the zip's
+    CRC-32 of it, so a flipped bit is refused in one line rather than replayed as a value."""
+    try:
+        with np.load(path) as z:
+            out = {k: z[k] for k in z.files}
+        record = json.loads(str(out["record"]))
+        if not isinstance(record, dict) or not {"status", "key_sha256"} <= set(record):
+            raise ValueError("its record lacks 'status' or 'key_sha256'")
+    except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+        raise RunFileError(f"{path}: hardware journal file is corrupt ({exc}); move it out of the folder to "
+                           f"play that interaction again") from None
+    out["record"] = record
+    return out
+
+
 def _record(path: Path) -> dict:
-    with np.load(path) as z:
-        return json.loads(str(z["record"]))
+    return _load(path)["record"]
 
 
 class InteractionJournal:
@@ -93,10 +111,7 @@ class InteractionJournal:
         f = self._done.get(command_key(command, self.task))
         if f is None:
             return None
-        with np.load(f) as z:
-            out = {k: z[k] for k in z.files}
-        out["record"] = json.loads(str(out["record"]))
-        return out
+        return _load(f)
 
     def write(self, command, status: str, arrays: dict, **record) -> Path:
         index = self.count

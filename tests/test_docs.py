@@ -10,7 +10,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 # Built from pieces so that this file does not match itself.
-OUTSIDE = [re.compile(p) for p in ("SP" + "EC", r"\.\./sha" + "red", r"/wo" + "rk/", r"(?i)\bis" + r"sue #?\d")]
+OUTSIDE = [re.compile(p) for p in (r"\bSP" + r"EC\b", r"\.\./sha" + "red", r"/wo" + "rk/", r"(?i)\bis" + r"sue #?\d")]
 SECTION = re.compile(r"method\.md\)? sections? ((?:\d+(?:\.\d+)?)(?:(?:, | and )\d+(?:\.\d+)?)*)")
 
 

@@ -142,12 +142,17 @@ def test_code_change_reruns_that_stage_and_what_follows(tiny, tmp_path):
     assert dry_run_jobs(tiny, snakefile=copy / "Snakefile") == set()  # same code, same versions
     with open(copy / "reuse/cli/learning.py", "a") as fh:
         fh.write("\n# an edit to the command line's help\n")
-    assert dry_run_jobs(tiny, snakefile=copy / "Snakefile") == set()  # parsing arguments is no result
+    assert dry_run_jobs(tiny, snakefile=copy / "Snakefile") == set()  # its help text is no result
     with open(copy / "reuse/evaluation.py", "a") as fh:
         fh.write("\n# an edit to the evaluation code\n")
     jobs = dry_run_jobs(tiny, snakefile=copy / "Snakefile")
     assert jobs == (eval_explore(*TASKS) | eval_reuse(*PAIRS)
                     | {FIG["fig5"], FIG["fig6"], FIG["coverage"], FIG["claims"], FIG["results"]})
+    # how the command line passes an argument to the stages is a result: the four learning
+    # stages share that module, so all of them rerun, and everything after them
+    cli = copy / "reuse/cli/learning.py"
+    cli.write_text(cli.read_text().replace("n_goals=args.n_goals,", "n_goals=args.n_goals + 1,", 1))
+    assert dry_run_jobs(tiny, snakefile=copy / "Snakefile") == EVERYTHING
 
 
 def test_params_are_plain_python_values(tiny):

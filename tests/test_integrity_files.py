@@ -69,6 +69,8 @@ def test_a_special_input_is_refused_at_once(run_file, tmp_path):
     _refused(_cli("episode", "--task", "cube", "--tasks-file", fifo, "--command", fifo), "tasks file is a FIFO")
     _refused(_cli("explore", "--task", "cube", "--tasks-file", fifo, "--seed", 1, "--out", tmp_path / "r.parquet"),
              "fifo: the --tasks-file file is a FIFO")
+    _refused(_cli("explore", "--task", "cube", "--seed", 1, "--backend", "hardware", "--hardware-config", fifo,
+                  "--out", tmp_path / "r.parquet"), "fifo: the --hardware-config file is a FIFO")
     # the journal a resumed run reads, and the one a new run writes
     os.mkfifo(tmp_path / "r.parquet.journal")
     for resume in ((), ("--resume",)):
@@ -162,6 +164,8 @@ def test_sizes_that_cannot_fit_are_refused_before_any_work(run_file, tmp_path, c
              "--n-goals 100000000 needs ~", "GB of memory, more than the", "this machine has")
     _refused(_cli("evaluate", "--task", "cube", "--run", run_file, "--n-goals", 2_000_000,
                   "--out", tmp_path / "e.parquet"), "of metadata for its goals", "expected at most 1048576 goals")
+    _refused(_cli("explore", "--task", "cube", "--seed", 1, "--n", 10**10, "--out", tmp_path / "r.parquet"),
+             "--n 10000000000 needs ~20.5 TB of memory, more than the")
     assert main(["transfer", "--source", str(run_file), "--out", str(tmp_path / "b.parquet"),
                  "--grid-cells", "10000000000"]) == 2
     _one_line(capsys, "--grid-cells 10000000000 with --saliency-cells 2 makes 2e+20 cells")

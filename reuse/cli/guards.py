@@ -30,6 +30,9 @@ from ..journal import OutputLock, journal_path
 log = logging.getLogger(__name__)
 
 MAX_CELLS = SensoryGrid.MAX_CELLS
+# an upper estimate of what a run holds per interaction: its step record, the learner's row of
+# (x, y) and the run file's columns as they are written
+BYTES_PER_INTERACTION = 2048
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -57,6 +60,8 @@ def check_arguments(args) -> None:
     k_boot, n = getattr(args, "k_boot", None), getattr(args, "n", None)
     if k_boot is not None and n is not None and k_boot > n:
         raise CommandError(f"--k-boot is {k_boot}, expected at most --n {n} (K_boot <= n)")
+    if n is not None and hasattr(args, "resume"):  # explore and reuse hold every interaction
+        safefile.check_memory(n * BYTES_PER_INTERACTION, f"--n {n}", CommandError)
     grid, saliency = getattr(args, "grid_cells", None), getattr(args, "saliency_cells", None)
     if grid is not None and saliency is not None and grid * grid * saliency > MAX_CELLS:
         raise CommandError(f"--grid-cells {grid} with --saliency-cells {saliency} makes {grid * grid * saliency:.3g} "
@@ -86,6 +91,8 @@ def guarded(*input_flags: str):
             check_arguments(args)
             inputs = {flag: getattr(args, flag.lstrip("-").replace("-", "_")) for flag in input_flags}
             inputs["--tasks-file"] = _tasks_file(args)
+            if getattr(args, "backend", None) == "hardware":
+                inputs["--hardware-config"] = args.hardware_config
             for flag, path in inputs.items():
                 if path is not None:
                     safefile.check_input(path, f"the {flag} file")

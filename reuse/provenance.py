@@ -4,7 +4,9 @@ A sidecar lists the figure files and every input file with its sha256, followed 
 `inputs` {path: sha256} each Parquet file's `reuse` metadata records (evaluations -> runs -> bins
 -> source runs), plus the parameters, config hash, code versions and package versions.
 `verify` re-hashes every file on disk and names each one that changed since the figure was drawn
-(or that had already changed when its consumer was computed).
+(or that had already changed when its consumer was computed); it then follows the `inputs` each
+file on disk records, not the sidecar's copy of them, so an edited sidecar cannot vouch for a
+swapped file. `check_seed` is the one check that a run is the repetition asked for.
 
 Paths are stored as given to the workflow (relative to its working directory, the "root"); the
 sidecar also stores its own relative path, so the root is found again if the tree moves. Nothing
@@ -16,24 +18,20 @@ from __future__ import annotations
 
 import json
 import platform
-import sys
 from dataclasses import dataclass
 from importlib import metadata as _metadata
 from pathlib import Path
 
 from .atomic import atomic_path
 from .runfiles import sha256_file
-from .errors import ReuseError
+from .errors import ReuseError, RunFileError
+from .sidecar import MAX_DEPTH, ProvenanceError, Shape, is_path, is_sha, read_json, shown
 
 SCHEMA = "provenance"
 SCHEMA_VERSION = 1
 SUFFIX = ".provenance.json"
 PACKAGES = ("numpy", "scipy", "pandas", "pyarrow", "pybullet", "matplotlib", "seaborn", "snakemake",
             "jsonschema", "PyYAML")
-
-
-class ProvenanceError(ReuseError):
-    pass
 
 
 def sidecar_path(figure) -> Path:
@@ -67,15 +65,13 @@ def file_metadata(path: Path) -> dict | None:
             raise ProvenanceError(f"{path}: not a readable Parquet file ({exc})" if not isinstance(exc, ReuseError)
                                   else str(exc)) from None
     if path.suffix == ".json":
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise ProvenanceError(f"{path}: not a readable JSON file ({exc})") from None
+        data = read_json(path, "JSON input")
         return data if isinstance(data, dict) else None
     return None
 
 
 _SUMMARY_KEYS = ("schema", "kind", "seed", "backend", "code_version")
+
 
 
 class _Walker:
@@ -90,8 +86,8 @@ class _Walker:
         return p if p.is_absolute() else self.root / p
 
     def node(self, path: str, recorded: str | None = None, depth: int = 0) -> dict:
-        if depth > 16:
-            raise ProvenanceError(f"{path}: lineage deeper than 16 levels (a cycle?)")
+        if depth > MAX_DEPTH:
+            raise ProvenanceError(f"{path}: lineage deeper than {MAX_DEPTH} levels (a cycle?)")
         full = self.resolve(path)
         if path not in self.cache:
             if not full.is_file():
@@ -115,6 +111,37 @@ class _Walker:
             if isinstance(inputs, dict) and inputs:
                 node["inputs"] = [self.node(p, s, depth + 1) for p, s in sorted(inputs.items())]
         return node
+
+
+def check_seed(path, meta: dict, expected: int | None) -> None:
+    """Refuse a run that is not the one asked for (another repetition's file put in its place):
+    its recorded seed (an evaluation's or bins file's: its run's) must be ``expected``; None
+    accepts any, as for a recorded run."""
+    found = meta.get("seed")
+    if expected is not None and (type(found) is not int or found != expected):
+        raise RunFileError(f"{path}: metadata field 'seed' is {shown(found)}, expected {expected} "
+                           f"(the seed of the run asked for)")
+
+
+def lineage(inputs, root=".") -> list[dict]:
+    """The lineage nodes of `inputs` (paths relative to `root`), as a sidecar lists them."""
+    walker = _Walker(Path(root).resolve())
+    return [walker.node(str(p)) for p in inputs]
+
+
+def check_seeds(inputs, expected: dict, root=".") -> None:
+    """Every file of the lineage of `inputs` that `expected` names ({path: seed}) records that seed."""
+    found = set()
+    stack = lineage(inputs, root)
+    while stack:
+        node = stack.pop()
+        if node["path"] in expected:
+            found.add(node["path"])
+            check_seed(node["path"], node, expected[node["path"]])
+        stack.extend(node.get("inputs", ()))
+    for path in sorted(set(expected) - found):
+        raise ProvenanceError(f"{path}: expected seed {expected[path]}, but the file is not in the lineage of "
+                              f"the inputs")
 
 
 def build_record(figures, inputs, sidecar, *, params: dict, config_hash: str, pipeline_hash: str,
@@ -147,7 +174,7 @@ def write_record(record: dict, path) -> None:
 @dataclass
 class Problem:
     path: str
-    what: str  # "changed", "missing", "stale"
+    what: str  # "changed", "missing", "stale", "mismatch", "unreadable"
     detail: str
     chain: tuple[str, ...]
 
@@ -162,19 +189,17 @@ def load_record(path) -> tuple[dict, Path]:
     side = path if path.name.endswith(SUFFIX) else sidecar_path(path)
     if not side.is_file():
         raise ProvenanceError(f"{path}: no provenance sidecar {side.name} beside it")
-    try:
-        record = json.loads(side.read_text())
-    except json.JSONDecodeError as exc:
-        raise ProvenanceError(f"{side}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    record = read_json(side, "sidecar")
     if not isinstance(record, dict) or record.get("schema") != SCHEMA:
-        raise ProvenanceError(f"{side}: field 'schema' is {record.get('schema') if isinstance(record, dict) else None!r}, "
+        raise ProvenanceError(f"{side}: field 'schema' is {shown(record.get('schema')) if isinstance(record, dict) else None}, "
                               f"expected {SCHEMA!r}")
     if isinstance(record.get("schema_version"), bool) or record.get("schema_version") != SCHEMA_VERSION:
-        raise ProvenanceError(f"{side}: field 'schema_version' is {record.get('schema_version')!r}, "
+        raise ProvenanceError(f"{side}: field 'schema_version' is {shown(record.get('schema_version'))}, "
                               f"expected {SCHEMA_VERSION}")
     for key in ("figures", "inputs", "sidecar"):
         if key not in record:
             raise ProvenanceError(f"{side}: field '{key}' is missing")
+    Shape(side).record(record)
     return record, side
 
 
@@ -190,30 +215,61 @@ def infer_root(record: dict, side: Path) -> Path:
     return Path.cwd()
 
 
+class _Disk:
+    """The files as they are now: each hashed once, and the inputs each one records itself."""
+
+    def __init__(self, root: Path):
+        self.root = root
+        self.sha: dict[str, str | None] = {}
+        self.recorded: dict[str, tuple[dict | None, str | None]] = {}
+
+    def full(self, path: str) -> Path:
+        return Path(path) if Path(path).is_absolute() else self.root / path
+
+    def current(self, path: str) -> str | None:
+        if path not in self.sha:
+            full = self.full(path)
+            self.sha[path] = sha256_file(full) if full.is_file() else None
+        return self.sha[path]
+
+    def inputs(self, path: str) -> tuple[dict | None, str | None]:
+        """({path: sha256} the file records, None) or (None, why it cannot be read)."""
+        if path not in self.recorded:
+            try:
+                meta = file_metadata(self.full(path)) or {}
+            except ProvenanceError as exc:
+                self.recorded[path] = (None, str(exc))
+                return self.recorded[path]
+            inputs = meta.get("inputs") or {}
+            if not isinstance(inputs, dict) or not all(is_path(p) and is_sha(s) for p, s in inputs.items()):
+                self.recorded[path] = (None, f"metadata field 'inputs' is {shown(inputs)}, expected "
+                                             f"{{path: sha256}}")
+            else:
+                self.recorded[path] = (inputs, None)
+        return self.recorded[path]
+
+
 def verify(record: dict, root: Path) -> tuple[list[Problem], dict]:
-    """Re-hash every file; returns the problems and {path: status} for the tree."""
-    root = Path(root)
-    now: dict[str, str | None] = {}
+    """Re-hash every file, and follow the inputs each file on disk records; returns the problems
+    and {path: status} for the tree. The sidecar alone vouches for nothing below its top level:
+    every link is checked against the consumer's own metadata, so an edited sidecar cannot hide a
+    swapped file."""
+    disk = _Disk(Path(root))
     status: dict[str, str] = {}
     problems: list[Problem] = []
 
-    def current(path):
-        if path not in now:
-            full = Path(path) if Path(path).is_absolute() else root / path
-            now[path] = sha256_file(full) if full.is_file() else None
-        return now[path]
-
-    def check(path, expected, chain, what="changed"):
-        sha = current(path)
+    def check(path, expected, chain):
+        sha = disk.current(path)
         if sha is None:
             problems.append(Problem(path, "missing", "file not found", chain))
             status[path] = "MISSING"
         elif sha != expected:
-            problems.append(Problem(path, what, f"sha256 {sha[:12]} on disk, {expected[:12]} when the figure "
-                                               f"was drawn", chain))
+            problems.append(Problem(path, "changed", f"sha256 {sha[:12]} on disk, {expected[:12]} when the figure "
+                                                     f"was drawn", chain))
             status[path] = "CHANGED"
         else:
             status.setdefault(path, "ok")
+        return sha == expected
 
     for fig in record["figures"]:
         check(fig["path"], fig["sha256"], ())
@@ -221,7 +277,7 @@ def verify(record: dict, root: Path) -> tuple[list[Problem], dict]:
     seen_stale = set()
 
     def walk(node, chain):
-        check(node["path"], node["sha256"], chain)
+        same = check(node["path"], node["sha256"], chain)
         rec = node.get("recorded_sha256")
         if rec is not None and rec != node["sha256"] and (node["path"], chain[:1]) not in seen_stale:
             seen_stale.add((node["path"], chain[:1]))
@@ -229,13 +285,50 @@ def verify(record: dict, root: Path) -> tuple[list[Problem], dict]:
                                     f"sha256 {node['sha256'][:12]} when drawn, but {chain[0]} was computed "
                                     f"from {rec[:12]}", chain))
             status[node["path"]] = "STALE"
-        for child in node.get("inputs", ()):
+        children = node.get("inputs", [])
+        recorded, _why = disk.inputs(node["path"]) if same else (None, None)
+        if recorded is not None and sorted(recorded) != sorted(c["path"] for c in children):
+            problems.append(Problem(node["path"], "mismatch",
+                                    f"the file records {len(recorded)} input(s) {sorted(recorded)}, the sidecar "
+                                    f"lists {sorted(c['path'] for c in children)}", chain))
+            status[node["path"]] = "MISMATCH"
+        for child in children:
             walk(child, (node["path"],) + chain)
 
     for node in record["inputs"]:
         walk(node, ())
+
+    followed = set()
+
+    def follow(path, chain):  # the chain as the files on disk record it
+        if path in followed or disk.current(path) is None:
+            return
+        followed.add(path)
+        if len(chain) >= MAX_DEPTH:
+            problems.append(Problem(path, "unreadable", f"lineage deeper than {MAX_DEPTH} levels (a cycle?)", chain))
+            return
+        recorded, why = disk.inputs(path)
+        if recorded is None:
+            problems.append(Problem(path, "unreadable", why.removeprefix(f"{disk.full(path)}: "), chain))
+            return
+        for p, sha in sorted(recorded.items()):
+            now = disk.current(p)
+            if now is None:
+                problems.append(Problem(p, "missing", "file not found", (path,) + chain))
+                status[p] = "MISSING"
+            elif now != sha:
+                problems.append(Problem(p, "stale", f"sha256 {now[:12]} on disk, but {path} records "
+                                                     f"{sha[:12]} for it", (path,) + chain))
+                status.setdefault(p, "STALE")
+            follow(p, (path,) + chain)
+
+    for node in record["inputs"]:
+        follow(node["path"], ())
+    changed = {p.path for p in problems if p.what in ("changed", "missing")}
     unique = {}
-    for p in problems:  # one line per file and kind
+    for p in problems:  # one line per file and kind; a changed file's own consequences are implied
+        if p.what in ("stale", "unreadable", "mismatch") and p.path in changed:
+            continue
         unique.setdefault((p.path, p.what), p)
     return list(unique.values()), status
 

@@ -11,8 +11,10 @@ def register(sub):
         "provenance", help="print a figure's lineage and verify every input's sha256",
         description="Read the *.provenance.json sidecar of a figure (give the figure or the sidecar), "
                     "print its lineage (evaluations -> runs -> bins -> source runs) as a tree and "
-                    "re-hash every file. Exit 0 when all match; 1 when an input changed, is missing or "
-                    "was already stale when the figure was drawn (each is named); 2 on bad input.")
+                    "re-hash every file, following the inputs each file on disk records itself. Exit 0 "
+                    "when all match; 1 when an input changed, is missing, does not match what its "
+                    "consumer records or was already stale when the figure was drawn (each is named); "
+                    "2 on a malformed sidecar.")
     p.add_argument("file", metavar="FILE", help="a figure (PNG/SVG) or its .provenance.json sidecar")
     p.add_argument("--root", default=None,
                    help="directory the recorded relative paths start from (default: found from the sidecar's "
@@ -30,7 +32,8 @@ def run(args) -> int:
     else:
         print(tree)
         if problems:
-            print(f"\n{len(problems)} input(s) changed since the figure was drawn:", file=sys.stderr)
+            print(f"\n{len(problems)} input(s) changed, missing or not the ones their consumers record:",
+                  file=sys.stderr)
             for p in problems:
                 print(f"  {p.line()}", file=sys.stderr)
         else:

@@ -44,6 +44,12 @@ _fraction = _checked(float, lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]")
 _positive_float = _checked(float, lambda v: v > 0 and np.isfinite(v), "a positive number")
 
 
+def _expect_seed_arg(p, what):
+    p.add_argument("--expect-seed", type=int, default=None, metavar="SEED",
+                   help=f"refuse {what} whose recorded seed is not SEED (the workflow passes the seed its "
+                        "config gives the run, so a file put in another's place is not consumed)")
+
+
 def _param(p, flag: str, kind, text: str, after: str = "") -> None:
     """An option whose default is the ExplorationParams field of its name, said at the end of its help."""
     default = D[flag[2:].replace("-", "_")]
@@ -129,6 +135,7 @@ def register(sub):
     t.add_argument("--source", required=True, metavar="RUN.parquet", help="source run file")
     t.add_argument("--out", required=True, metavar="BINS.parquet", help="bins file to write")
     _grid_args(t, "TRANSFER")
+    _expect_seed_arg(t, "a source run")
     t.set_defaults(func=run_transfer)
 
     r = sub.add_parser("reuse", help="REUSE source bins while exploring a target task (Algorithm 3)",
@@ -153,6 +160,7 @@ def register(sub):
     v.add_argument("--reexecute", action="store_true",
                    help="execute each nearest neighbour's command again instead of using its recorded "
                         "effect (identical in simulation)")
+    _expect_seed_arg(v, "a run")
     v.set_defaults(func=run_evaluate)
 
 
@@ -229,7 +237,7 @@ def run_transfer(args) -> int:
     from ..parquetio import forgo_pandas
 
     forgo_pandas()
-    transfer_to_file(args.source, args.out, args.grid_cells, args.saliency_cells)
+    transfer_to_file(args.source, args.out, args.grid_cells, args.saliency_cells, expect_seed=args.expect_seed)
     return 0
 
 
@@ -260,5 +268,5 @@ def run_evaluate(args) -> int:
     _check_evaluation_size(args)
     evaluate_to_file(_task(args), args.run, args.out, n_goals=args.n_goals, test_seed=args.test_seed,
                      coverage_radius_mm=args.coverage_radius_mm, reexecute=args.reexecute,
-                     inputs=_task_inputs(args))
+                     inputs=_task_inputs(args), expect_seed=args.expect_seed)
     return 0

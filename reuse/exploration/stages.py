@@ -79,12 +79,15 @@ def _sensory_bounds(path, task: dict) -> np.ndarray:
 
 
 def transfer_to_file(source, out, grid_cells: int = ExplorationParams.grid_cells,
-                     saliency_cells: int = ExplorationParams.saliency_cells) -> Path:
+                     saliency_cells: int = ExplorationParams.saliency_cells, *,
+                     expect_seed: int | None = None) -> Path:
     """TRANSFER: the source run's commands binned by effect cell, written to the bins file ``out``."""
+    from ..provenance import check_seed
     from ..runfiles import make_metadata, read_run, write_bins
     from .transfer import transfer_bins
 
     run = read_run(source)
+    check_seed(source, run.meta, expect_seed)
     if run.n == 0:
         raise RunFileError(f"{source}: has no rows, expected at least one interaction to bin")
     task = run.meta["task"]
@@ -100,12 +103,14 @@ def transfer_to_file(source, out, grid_cells: int = ExplorationParams.grid_cells
 
 
 def evaluate_to_file(task, run_path, out, *, n_goals: int, test_seed: int | None, coverage_radius_mm: float,
-                     reexecute: bool = False, inputs=()) -> Path:
+                     reexecute: bool = False, inputs=(), expect_seed: int | None = None) -> Path:
     """e(t) and coverage of the run file ``run_path`` on the task's fixed test goals."""
     from .. import evaluation as ev
+    from ..provenance import check_seed
     from ..runfiles import make_metadata, read_run, write_evaluation
 
     run = read_run(run_path)
+    check_seed(run_path, run.meta, expect_seed)
     if run.meta["task"] != json.loads(json.dumps(task.to_dict())):
         raise RunFileError(f"{run_path}: metadata field 'task' is task {run.meta['task'].get('name')!r} "
                            f"({'other values' if run.meta['task'].get('name') == task.name else 'another task'}),"

@@ -71,21 +71,31 @@ def write_text(text: str, path) -> None:
 
 def sidecar_params(params: dict) -> dict:
     """Plain params for the sidecar (drops the label lists, which the inputs already show)."""
-    skip = {"reuse_labels", "explore_labels", "explore_count_labels", "reuse_count_labels"}
+    skip = {"reuse_labels", "explore_labels", "explore_count_labels", "reuse_count_labels", "input_seeds"}
     out = {k: v for k, v in params.items() if k not in skip}
     if isinstance(out.get("stage_hashes"), str):
         out["stage_hashes"] = json.loads(out["stage_hashes"])
     return out
 
 
+def check_input_seeds(inputs, params: dict) -> None:
+    """Refuse, in one line, inputs whose lineage holds a run of another seed than the one the config
+    gives it (`input_seeds`: {path: seed}, from the rule's params): a file put in another's place."""
+    if params.get("input_seeds"):
+        provenance.check_seeds([str(i) for i in inputs], dict(params["input_seeds"]))
+
+
 def save_with_provenance(fig, png, svg, sidecar, inputs, params: dict) -> None:
     """Save PNG + SVG, then the sidecar that hashes them and every input's lineage."""
+    check_input_seeds(inputs, params)
     style = Style.from_dict(params)
     save_figure(fig, png, svg, style.dpi)
-    write_provenance([png, svg], sidecar, inputs, params)
+    write_provenance([png, svg], sidecar, inputs, params, checked=True)
 
 
-def write_provenance(outputs, sidecar, inputs, params: dict) -> None:
+def write_provenance(outputs, sidecar, inputs, params: dict, *, checked: bool = False) -> None:
+    if not checked:
+        check_input_seeds(inputs, params)
     p = sidecar_params(params)
     record = provenance.build_record(
         [str(o) for o in outputs], [str(i) for i in inputs], str(sidecar),

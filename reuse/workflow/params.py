@@ -106,6 +106,18 @@ class Experiment:
     def reuse_seed(self, rep) -> int:
         return int(self.config["seeds"]["reuse"]) + int(rep)
 
+    def seed_of(self, kind, name, rep) -> int | None:
+        """The seed this config gives the `kind` run ("explore": of task `name`, "reuse": of pair
+        `name`); None for a recorded run, whose seed is the recording's."""
+        if name in (self.layout.explore_files if kind == "explore" else self.layout.reuse_files):
+            return None
+        return self.explore_seed(rep) if kind == "explore" else self.reuse_seed(rep)
+
+    def expect_seed_args(self, kind, name, rep) -> list[str]:
+        """`--expect-seed` of a stage reading that run (none for a recorded run)."""
+        seed = self.seed_of(kind, name, rep)
+        return [] if seed is None else ["--expect-seed", str(seed)]
+
     def exploration_params(self) -> dict:
         """The params EXPLORE and REUSE share, as the config writes them."""
         c = self.config
@@ -168,6 +180,26 @@ class Experiment:
             "reuse": [[*self.pair[p], r] for p in pairs for r in range(self.reps)],
             "explore": [[t, r] for t in self.targets_of(pairs) for r in range(self.reps)],
         }
+
+    def input_seeds(self, fig, pairs=()) -> dict:
+        """{file: seed} of the runs behind a figure (an evaluation records its run's seed), which
+        the figure refuses to be drawn from otherwise; recorded runs are left out."""
+        L = self.layout
+        if fig in ("fig4", "fig7"):
+            label, rep = self.fig_ref(fig)
+            pair = self.pair[label]
+            runs = [("reuse", label, rep, L.reuse_run(label, rep))]
+            if fig == "fig7":
+                runs += [("explore", t, rep, L.explore_run(t, rep)) for t in (pair.source, pair.target)]
+        else:
+            runs = [("reuse", p, r, L.evaluate("reuse", p, r)) for p in pairs for r in range(self.reps)]
+            runs += [("explore", t, r, L.evaluate("explore", t, r)) for t in self.targets_of(pairs)
+                     for r in range(self.reps)]
+            if fig == "claims":
+                runs += [("explore", t, r, L.explore_run(t, r)) for t in self.tasks_of(pairs) for r in range(self.reps)]
+                runs += [("reuse", p, r, L.reuse_run(p, r)) for p in pairs for r in range(self.reps)]
+        seeds = {path: self.seed_of(kind, name, rep) for kind, name, rep, path in runs}
+        return {path: seed for path, seed in sorted(seeds.items()) if seed is not None}
 
     def fig7_runs(self) -> dict:
         """Fig. 7 shows one repetition: EXPLORE on the source, EXPLORE on the target, and REUSE."""

@@ -69,6 +69,9 @@ use rule evaluate_explore as experiment_evaluate with:
         name=_alternation(list(E.sim_tasks) + list(X.pair)),
     params:
         task=lambda w: X.task_json(X.evaluated_task(w.stage, w.name)),
+        expect_seed=lambda w: E.expect_seed_args(
+            "explore" if w.stage == "explore" else "reuse", None, w.rep
+        ),
 
 
 # `<exp>_results`: the figure of e(t) with and without reuse, the claims table and the results

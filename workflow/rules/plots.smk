@@ -53,6 +53,7 @@ rule fig4:
         "../envs/reuse.yaml"
     params:
         **E.single_run_figure_params("fig4"),
+        input_seeds=E.input_seeds("fig4"),
     script:
         "../scripts/fig4.py"
 
@@ -70,6 +71,7 @@ rule fig5:
         "../envs/reuse.yaml"
     params:
         **E.figure_params(E.pairs, fig="fig5"),
+        input_seeds=E.input_seeds("fig5", E.pairs),
         pairs=E.arrows(E.pairs),
         reuse_labels=E.curve_labels(E.pairs)["reuse"],
         explore_labels=E.curve_labels(E.pairs)["explore"],
@@ -95,6 +97,7 @@ use rule fig5 as fig6 with:
         L.log("plots", "fig6"),
     params:
         **E.figure_params([E.fig_ref("fig6")[0]], fig="fig6"),
+        input_seeds=E.input_seeds("fig6", [E.fig_ref("fig6")[0]]),
         pairs=E.arrows([E.fig_ref("fig6")[0]]),
         reuse_labels=E.curve_labels([E.fig_ref("fig6")[0]])["reuse"],
         explore_labels=E.curve_labels([E.fig_ref("fig6")[0]])["explore"],
@@ -113,6 +116,7 @@ rule fig7:
         "../envs/reuse.yaml"
     params:
         **E.single_run_figure_params("fig7"),
+        input_seeds=E.input_seeds("fig7"),
     script:
         "../scripts/fig7.py"
 
@@ -136,6 +140,7 @@ rule claims:
         "../envs/reuse.yaml"
     params:
         **E.figure_params(E.pairs, fig="claims", styled=False),
+        input_seeds=E.input_seeds("claims", E.pairs),
         pairs=E.arrows(E.pairs),
         reuse_labels=E.curve_labels(E.pairs)["reuse"],
         explore_labels=E.curve_labels(E.pairs)["explore"],

@@ -66,6 +66,7 @@ use rule evaluate_explore as sweep_evaluate_reuse with:
         pair=_alternation(SWEEP.pairs),
     params:
         task=SWEEP.target_task,
+        expect_seed=lambda w: E.expect_seed_args("reuse", None, w.rep),  # computed, never recorded
 
 
 rule sweep_summary:

@@ -1,0 +1,57 @@
+"""On the tiny workflow's real files: a run replaced by hand with another repetition's is caught by
+`reuse provenance` even when the figure's sidecar is edited to vouch for it, and the workflow's
+stages refuse to consume it."""
+
+import json
+import shutil
+import subprocess
+import sys
+
+from reuse.runfiles import sha256_file
+from tests.workflow_support import REPO, snakemake
+
+RUN, OTHER = "data/reuse/cube-ball/rep0.parquet", "data/reuse/cube-ball/rep1.parquet"
+SOURCE, OTHER_SOURCE = "data/explore/cube/rep0.parquet", "data/explore/cube/rep1.parquet"
+
+
+def _provenance(wd, figure):
+    return subprocess.run([sys.executable, "-m", "reuse", "provenance", figure], cwd=wd, capture_output=True,
+                          text=True, env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"})
+
+
+def _nodes(node):
+    yield node
+    for child in node.get("inputs", ()):
+        yield from _nodes(child)
+
+
+def test_swapped_run_behind_a_forged_sidecar_is_named(tiny_run, tmp_path):
+    wd = tmp_path / "wd"
+    shutil.copytree(tiny_run.path / "data", wd / "data")
+    shutil.copyfile(wd / OTHER, wd / RUN)
+    side = wd / "data/plots/fig5_error.provenance.json"
+    rec = json.loads(side.read_text())
+    sha = sha256_file(wd / RUN)
+    for node in (n for top in rec["inputs"] for n in _nodes(top)):
+        if node["path"] == RUN:
+            node["sha256"] = node["recorded_sha256"] = sha
+    side.write_text(json.dumps(rec))
+    proc = _provenance(wd, "data/plots/fig5_error.png")
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert f"stale: {RUN}: " in proc.stderr
+    assert "but data/evaluate/reuse/cube-ball/rep0.parquet records" in proc.stderr
+    assert "all hashes verified" not in proc.stdout
+
+
+def test_workflow_refuses_a_run_of_another_seed(tiny_run, tmp_path):
+    wd = tiny_run.copy(tmp_path / "wd")
+    shutil.copyfile(wd / OTHER_SOURCE, wd / SOURCE)  # seed 1 where seed 0 belongs (newer: its consumers rerun)
+    # only the two consumers may run (the swapped file is never remade, whatever else changed)
+    bins, evaluation = "data/transfer/cube/rep0.parquet", "data/evaluate/explore/cube/rep0.parquet"
+    proc = snakemake(wd, "--allowed-rules", "transfer_bins", "evaluate_explore", "--keep-going", "-j2", bins,
+                     evaluation, check=False)
+    assert proc.returncode != 0, proc.stdout[-2000:]
+    expected = f"error: {SOURCE}: metadata field 'seed' is 1, expected 0 (the seed of the run asked for)"
+    for log in ("data/logs/transfer/cube/rep0.log", "data/logs/evaluate/explore/cube/rep0.log"):
+        assert (wd / log).read_text().strip() == expected, log
+    assert not (wd / bins).exists() and not (wd / evaluation).exists()  # the failed jobs' outputs are gone

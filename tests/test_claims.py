@@ -172,6 +172,8 @@ def test_identical_curves_are_not_measurable(tmp_path, rng):
         assert row["id"] == "C3" or row["p_value"] is None
     text = claims_markdown(claims)
     assert "not measurable: every run has the same value" in text
+    fragment = results_fragment(claims, {})
+    assert (f"- **C4 (ball \u2192 cube)**, not measurable: {rows[2]['reason']}\n") in fragment
     assert json.loads(json.dumps(claims))["rows"][0]["reason"] == rows[0]["reason"]
 
 

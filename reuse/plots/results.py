@@ -78,7 +78,7 @@ def results_fragment(claims: dict, reasons: dict, figures=FIGURES) -> str:
         why = reason_for(r, reasons) if r["status"] == "does not hold" else None
         if r["status"] == "does not hold" and why is None:
             why = "no reason recorded yet."
-        detail = why or r["measured"]
+        detail = why or r.get("reason") or r["measured"]  # why a row has no verdict
         lines.append(f"- **{r['id']} ({r['subject']})**, {r['status']}: {detail}")
     lines += ["", "### Figures", ""]
     for name, caption in figures:

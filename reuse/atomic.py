@@ -93,14 +93,16 @@ def _mkstemp(target: Path, suffix: str) -> tuple[str, int]:
         _remove_stale(target, suffix)
         fd, tmp = tempfile.mkstemp(prefix=_prefix(target), suffix=suffix, dir=target.parent)
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX)
+            with contextlib.suppress(OSError):  # no locks on this file system: no one removes it either
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             os.fchmod(fd, 0o666 & ~_umask())
         except BaseException:
             os.close(fd)
             raise
     except BaseException as exc:
         if tmp is not None:
-            os.unlink(tmp)
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
         if isinstance(exc, OSError):
             raise _fail(target, exc, "create the output") from None
         raise

@@ -62,7 +62,9 @@ properties:
     default: data
     description: >
       Folder under which every output and log of the workflow goes, so that two config files
-      (e.g. config.yaml and hardware-analogue.yaml) keep their results side by side.
+      (e.g. config.yaml and hardware-analogue.yaml) keep their results side by side. A folder of
+      its own: not /, the checkout or a folder above it, nor inside reuse/, workflow/ or config/;
+      no control character or brace.
   n:
     type: integer
     minimum: 1

@@ -119,3 +119,18 @@ def test_the_workflow_leaves_snakemakes_scheduler_alone():
              if p.suffix in (".py", ".smk") for word in ("_schedule_reevalutation", "threading.Timer")
              if word in p.read_text()]
     assert not found, found
+
+
+FIGURE = """
+import sys
+from reuse.plots import figures, style, workflow  # noqa: F401  (what a figure script loads)
+assert "seaborn" in sys.modules
+loaded = [m for m in ("scipy.stats", "scipy.cluster") if m in sys.modules]
+assert not loaded, loaded
+from scipy import stats  # the claims' tests still get the real module
+assert stats.mannwhitneyu([1, 2, 3], [4, 5, 6]).pvalue > 0
+"""
+
+
+def test_a_figure_process_loads_seaborn_without_scipy_stats():
+    _python(FIGURE)

@@ -10,9 +10,10 @@ import matplotlib
 matplotlib.use("Agg")  # headless, and the same rasteriser everywhere
 
 import matplotlib.pyplot as plt  # noqa: E402
-import seaborn as sns  # noqa: E402
-
 from ..atomic import atomic_path  # noqa: E402
+from ._seaborn import load as _load_seaborn  # noqa: E402
+
+sns = _load_seaborn()  # without scipy.stats: reuse/plots/_seaborn.py
 
 CONDITIONS = ("no reuse", "reuse")
 STRATEGY_GROUPS = ("motor", "goal", "reuse")  # goal = goal-random + goal-cell

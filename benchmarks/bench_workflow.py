@@ -21,7 +21,13 @@ measures:
 - the Snakemake scheduler's own CPU (its process, children excluded);
 - the no-op `snakemake -n` on the up-to-date tree, beside the bare `snakemake --version`, and
   once more with SLURM client tools on PATH whose controller never answers (a fake scontrol);
-- the claims (data/plots/claims.json): the seven claims' rows and salient / total counts per strategy.
+- the claims (data/plots/claims.json): the seven claims' rows and salient / total counts per strategy;
+- the start-up table: for each kind of stage process (explore, reuse, transfer, evaluate,
+  episode, each figure script) the CPU per job of its start-up (the interpreter and every
+  import, lazy ones included) beside the CPU of its work (the rest), from the same records. A
+  tree whose jobs a fork server ran (the baseline aca53c8) shows them as served: a job's
+  start-up is then its own short process's plus its fork's imports, and the server's own CPU
+  is a line of its own.
 
 The baseline, measured in the same invocation so that machine load shows up in both: with
 --baseline-rev, the whole measurement again on the tree of that git revision (`git archive`, in
@@ -141,6 +147,20 @@ def _what_ran(argv: list) -> str:
     return first
 
 
+def startup_table(records: list) -> dict:
+    """Per kind of process: jobs, start-up and work CPU summed over its processes. Each job has
+    one process of its own (`forked` false); a served job adds the fork that ran its command."""
+    table = defaultdict(lambda: {"jobs": 0, "startup_s": 0.0, "work_s": 0.0})
+    for rec in records:
+        if "startup_s" not in rec:
+            continue
+        row = table[_what_ran(rec["argv"])]
+        row["jobs"] += 0 if rec.get("forked") else 1
+        row["startup_s"] += rec["startup_s"]
+        row["work_s"] += max(0.0, rec["cpu_s"] - rec["startup_s"])
+    return dict(sorted(table.items(), key=lambda kv: -kv[1]["startup_s"]))
+
+
 def measure(tree: Path, wd: Path, configs: list, jobs: int) -> dict:
     """One fresh `snakemake -jN all` on `tree` in `wd`, then the no-op dry runs."""
     if wd.exists():
@@ -187,7 +207,7 @@ def measure(tree: Path, wd: Path, configs: list, jobs: int) -> dict:
             "cpu_s_jobs_without_output_argument": unmatched,
             "profiled_processes": len(profiles), "noop_dry_run_s": statistics.median(noop),
             "noop_dry_run_with_slurm_clients_s": noop_slurm,
-            "per_rule": rules, "claims": claims}
+            "per_rule": rules, "startup": startup_table(jobs_records), "claims": claims}
 
 
 def export_tree(rev: str, into: Path, paths=()) -> Path:
@@ -264,6 +284,7 @@ def print_report(result: dict):
         b = base["cpu_s_jobs_without_output_argument"].get(what) if base else None
         old = f" [{b:7.1f} s {_ratio(cpu, b)}]" if b else ""
         print(f"  {what:27s} {'':15s} {cpu:8.1f} s{old}   (a job that names no --out: its rule by what ran)")
+    print_startup(now, base, label)
     claims = now["claims"]
     print("\nclaims:")
     for r in claims["rows"]:
@@ -278,6 +299,25 @@ def print_report(result: dict):
     for name, per in claims["counts"].items():
         cells = ", ".join(f"{s} {v['salient']}/{v['total']} ({100 * v['rate']:.1f} %)" for s, v in per.items())
         print(f"  {name}: {cells}")
+
+
+def print_startup(now: dict, base: dict | None, label: str):
+    """The start-up table: CPU per job of start-up and of work, per kind of process."""
+    print("\nstart-up: CPU per job of start-up (interpreter and imports) | of the work; start-up summed"
+          + (f"   [{label}]" if base else ""))
+    old = (base or {}).get("startup", {})
+    for kind in list(now.get("startup", {})) + [k for k in old if k not in now.get("startup", {})]:
+        cells = []
+        for table in (now.get("startup", {}), old) if base else (now.get("startup", {}),):
+            r = table.get(kind)
+            per = r and r["jobs"] and (r["startup_s"] / r["jobs"], r["work_s"] / r["jobs"])
+            cells.append(f"{r['jobs']:4d} x {per[0]:5.2f} | {per[1]:6.2f} s; {r['startup_s']:6.1f} s" if per
+                         else (f"   (no job: {r['startup_s'] + r['work_s']:.1f} CPU-s)" if r else f"{'-':>33s}"))
+        print(f"  {kind:22s} " + "   [".join(cells) + ("]" if base else ""))
+    for tree, table in (("this tree", now.get("startup", {})), (label, old)):
+        if table:
+            total = sum(r["startup_s"] for r in table.values())
+            print(f"  start-up of all job processes ({tree}): {total:.1f} CPU-s")
 
 
 def main(argv=None):

@@ -223,3 +223,19 @@ def test_results_page_out_and_inputs_are_checked(tmp_path, capsys):
     assert main(["results", f"default={frag / 'pipe.md'}", "--out", str(docs / "page.md"),
                  "--intro", str(intro)]) == 2
     _one_line(capsys, "pipe.png")
+
+
+def test_episode_outputs_are_checked(tmp_path, capsys):
+    command = tmp_path / "command.json"
+    command.write_text(json.dumps([0.0] * 24 + [0.3, 0.3]))
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    assert main(["render", "--task", "cube", "--command", str(command), "--out", str(blocker)]) == 2
+    _one_line(capsys, "file: --out is a regular file, expected a folder")
+    assert main(["render", "--task", "cube", "--command", str(command), "--out", str(fifo)]) == 2
+    _one_line(capsys, "fifo: --out is a FIFO")
+    assert main(["episode", "--task", "cube", "--command", str(command), "--record", str(fifo)]) == 2
+    _one_line(capsys, "fifo: the output is a FIFO")
+    assert blocker.read_text() == "x" and stat.S_ISFIFO(os.lstat(fifo).st_mode)

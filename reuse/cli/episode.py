@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
+import os
+import stat
 import sys
 
 from ..errors import CommandError, ReuseError
-from ..safefile import read_text
+from ..safefile import kind_of, read_text, why
 
 
 def register(sub):
@@ -82,9 +84,23 @@ def run_episode(args) -> int:
     return 0
 
 
+def _check_folder(path) -> None:
+    """--out of `render` is a folder (new or existing): not a file, a device or a loop of links."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise CommandError(f"{path}: cannot use it as the --out folder ({why(exc)})") from None
+    if not stat.S_ISDIR(mode):
+        raise CommandError(f"{path}: --out is {'a regular file' if stat.S_ISREG(mode) else kind_of(mode)}, "
+                           f"expected a folder for the storyboard and the GIF")
+
+
 def run_render(args) -> int:
     from ..render import render_episode
 
+    _check_folder(args.out)
     env, command = _environment(args)
     if args.frames < 1:
         raise ReuseError("--frames must be at least 1")

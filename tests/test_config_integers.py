@@ -100,7 +100,8 @@ def test_solver_iterations_must_be_an_integer_in_task_json(bad):
 
 def test_solver_iterations_must_be_an_integer_in_a_tasks_file(tmp_path):
     path = tmp_path / "tasks.yaml"
-    path.write_text("tasks:\n  ball: {shape: ball, size_mm: 25, position_mm: [245, 0], physics: {solver_iterations: 1.7}}\n")
+    path.write_text("tasks:\n  ball: {shape: ball, size_mm: 25, position_mm: [245, 0],\n"
+                    "         physics: {solver_iterations: 1.7}}\n")
     with pytest.raises(ConfigError, match=r"tasks\.yaml: task 'ball': 'physics'\.solver_iterations is 1\.7, "
                                           r"expected an integer$"):
         load_tasks(path)

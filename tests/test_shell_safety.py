@@ -71,6 +71,36 @@ def test_the_scan_finds_an_unquoted_value():
     assert unquoted_fields("{config[n]:q} {wildcards.rep:q}") == ["{config[n]:q}"]
 
 
+WILDCARDS = """
+import json, re, sys
+from pathlib import Path
+from snakemake.api import SnakemakeApi
+from snakemake.settings.types import ConfigSettings, OutputSettings, ResourceSettings, StorageSettings
+with SnakemakeApi(OutputSettings(quiet=True)) as api:
+    wf = api.workflow(resource_settings=ResourceSettings(), storage_settings=StorageSettings(),
+                      config_settings=ConfigSettings(configfiles=[Path("config/tiny.yaml")]),
+                      snakefile=Path(sys.argv[1]), workdir=Path("."))._workflow
+    print(json.dumps({r.name: {w: {**wf.wildcard_constraints, **r.wildcard_constraints}.get(w)
+                               for w in r.wildcard_names} for r in wf.rules}))
+"""
+
+
+def test_every_wildcard_is_constrained_to_plain_text(tmp_path):
+    """A wildcard matches only what its constraint allows, never a slash, space or shell character."""
+    wd = make_workdir(tmp_path)
+    proc = subprocess.run([sys.executable, "-c", WILDCARDS, str(REPO / "Snakefile")], cwd=wd, capture_output=True,
+                          text=True)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rules = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert {"explore", "transfer_bins", "reuse_babbling", "sweep_reuse_babbling", "experiment_evaluate"} <= set(rules)
+    loose = [f"{rule}:{w}" for rule, ws in rules.items() for w, c in ws.items() if c is None]
+    assert not loose, loose
+    for rule, ws in rules.items():
+        for w, c in ws.items():
+            for text in ("a/b", "a b", "a;b", "$(x)", "`x`", "a\nb", "a'b", "a{b}"):
+                assert not re.fullmatch(c, text), (rule, w, c, text)
+
+
 # -- the config's paths and names --------------------------------------------------------------
 
 

@@ -12,6 +12,7 @@ from tests.workflow_support import REPO, snakemake
 
 RUN, OTHER = "data/reuse/cube-ball/rep0.parquet", "data/reuse/cube-ball/rep1.parquet"
 SOURCE, OTHER_SOURCE = "data/explore/cube/rep0.parquet", "data/explore/cube/rep1.parquet"
+BINS, OTHER_BINS = "data/transfer/ball/rep0.parquet", "data/transfer/ball/rep1.parquet"
 
 
 def _provenance(wd, figure):
@@ -46,12 +47,16 @@ def test_swapped_run_behind_a_forged_sidecar_is_named(tiny_run, tmp_path):
 def test_workflow_refuses_a_run_of_another_seed(tiny_run, tmp_path):
     wd = tiny_run.copy(tmp_path / "wd")
     shutil.copyfile(wd / OTHER_SOURCE, wd / SOURCE)  # seed 1 where seed 0 belongs (newer: its consumers rerun)
-    # only the two consumers may run (the swapped file is never remade, whatever else changed)
+    shutil.copyfile(wd / OTHER_BINS, wd / BINS)  # and bins of the source run of seed 1
+    # only the consumers may run (the swapped files are never remade, whatever else changed)
     bins, evaluation = "data/transfer/cube/rep0.parquet", "data/evaluate/explore/cube/rep0.parquet"
-    proc = snakemake(wd, "--allowed-rules", "transfer_bins", "evaluate_explore", "--keep-going", "-j2", bins,
-                     evaluation, check=False)
+    proc = snakemake(wd, "--allowed-rules", "transfer_bins", "evaluate_explore", "reuse_babbling", "--keep-going",
+                     "-j2", bins, evaluation, "data/reuse/ball-cube/rep0.parquet", check=False)
     assert proc.returncode != 0, proc.stdout[-2000:]
     expected = f"error: {SOURCE}: metadata field 'seed' is 1, expected 0 (the seed of the run asked for)"
     for log in ("data/logs/transfer/cube/rep0.log", "data/logs/evaluate/explore/cube/rep0.log"):
         assert (wd / log).read_text().strip() == expected, log
     assert not (wd / bins).exists() and not (wd / evaluation).exists()  # the failed jobs' outputs are gone
+    assert (wd / "data/logs/reuse/ball-cube/rep0.log").read_text().strip() == (
+        f"error: {BINS}: metadata field 'seed' is 1, expected 0 (the seed of the run asked for)")
+    assert not (wd / "data/reuse/ball-cube/rep0.parquet").exists()

@@ -53,6 +53,8 @@ def test_the_workflow_asks_for_the_config_seeds_and_not_a_recording():
     base = cfg["seeds"]
     assert exp.expect_seed_args("explore", "cube", 1) == ["--expect-seed", str(base["explore"] + 1)]
     assert exp.expect_seed_args("reuse", "cube-ball", 1) == ["--expect-seed", str(base["reuse"] + 1)]
+    assert exp.expect_seed_args("explore", "cube", 2, "--expect-source-seed") == ["--expect-source-seed",
+                                                                                  str(base["explore"] + 2)]
     label, rep = exp.fig_ref("fig7")
     pair, L = exp.pair[label], exp.layout
     assert exp.input_seeds("fig7") == {L.explore_run(pair.source, rep): base["explore"] + rep,
@@ -65,3 +67,23 @@ def test_the_workflow_asks_for_the_config_seeds_and_not_a_recording():
     L.explore_files[pair.source] = [f"recorded/{pair.source}/rep{r}.parquet" for r in range(exp.reps)]
     assert exp.expect_seed_args("explore", pair.source, rep) == []
     assert L.explore_run(pair.source, rep) not in exp.input_seeds("fig7")
+
+
+def test_reuse_refuses_bins_of_another_source_seed(tree, capsys):
+    import numpy as np
+
+    from reuse import dmp
+    from reuse import runfiles as rf
+    from tests.test_provenance import _meta
+
+    bins = "data/transfer/b3.parquet"  # made from the source run of seed 3
+    mid = dmp.motor_bounds().mean(axis=1)
+    rf.write_bins([0, 1], [[0, 0, 1], [1, 0, 1]], [0, 1], np.stack([mid, mid]), bins,
+                  _meta("bins", "bins", inputs=["data/explore/src.parquet"]))
+    cmd = ["reuse", "--task", "cube", "--bins", bins, "--seed", "5", "--n", "2", "--k-boot", "2",
+           "--out", "data/reuse/r2.parquet"]
+    assert main([*cmd, "--expect-source-seed", "4"]) == 2
+    _seed_error(capsys.readouterr().err, bins, 4, 3)
+    assert not (tree / "data/reuse/r2.parquet").exists()
+    assert main([*cmd, "--expect-source-seed", "3"]) == 0, capsys.readouterr().err
+    assert rf.read_run(tree / "data/reuse/r2.parquet").meta["seed"] == 5

@@ -44,8 +44,8 @@ _fraction = _checked(float, lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]")
 _positive_float = _checked(float, lambda v: v > 0 and np.isfinite(v), "a positive number")
 
 
-def _expect_seed_arg(p, what):
-    p.add_argument("--expect-seed", type=int, default=None, metavar="SEED",
+def _expect_seed_arg(p, what, flag="--expect-seed"):
+    p.add_argument(flag, type=int, default=None, metavar="SEED",
                    help=f"refuse {what} whose recorded seed is not SEED (the workflow passes the seed its "
                         "config gives the run, so a file put in another's place is not consumed)")
 
@@ -142,6 +142,7 @@ def register(sub):
                        description="Run REUSE(B, bins, K_boot, p_goal, p_transfer, p_random) for n "
                                    "interactions and write a run file.")
     r.add_argument("--bins", required=True, metavar="BINS.parquet", help="bins file from `reuse transfer`")
+    _expect_seed_arg(r, "bins", "--expect-source-seed")
     _exploration_args(r, reuse=True)
     r.set_defaults(func=run_reuse)
 
@@ -227,7 +228,7 @@ def run_reuse(args) -> int:
     task = _task(args)
     params = _params(args, reuse=True)
     reuse_to_file(_environment(args, task), params, args.seed, args.bins, args.out, inputs=_task_inputs(args),
-                  resume=args.resume)
+                  resume=args.resume, expect_source_seed=args.expect_source_seed)
     return 0
 
 

@@ -43,12 +43,15 @@ def explore_to_file(env, params: ExplorationParams, seed: int, out, *, inputs=()
     return run_to_file("explore", env, params, seed, out, inputs=inputs, resume=resume)
 
 
-def load_reuse_bins(path, motor_bounds):
-    """ReuseBins from a bins file, checked against the target motor space."""
+def load_reuse_bins(path, motor_bounds, expect_source_seed: int | None = None):
+    """ReuseBins from a bins file, checked against the target motor space (and, when given, made
+    from the source run of that seed)."""
+    from ..provenance import check_seed
     from ..runfiles import motor_columns, read_bins
     from .reuse import ReuseBins
 
     b = read_bins(path, motor_dim=motor_bounds.shape[0])
+    check_seed(path, b.meta, expect_source_seed)
     X = b.columns["commands"]
     outside = (X < motor_bounds[:, 0]) | (X > motor_bounds[:, 1])
     if outside.any():
@@ -60,11 +63,11 @@ def load_reuse_bins(path, motor_bounds):
 
 
 def reuse_to_file(env, params: ExplorationParams, seed: int, bins_path, out, *, inputs=(),
-                  resume: bool = False) -> Path:
+                  resume: bool = False, expect_source_seed: int | None = None) -> Path:
     """REUSE on ``env`` with the bins file ``bins_path``, written to the run file ``out``."""
     from .runner import run_to_file
 
-    bins = load_reuse_bins(bins_path, np.asarray(env.motor_bounds, float))
+    bins = load_reuse_bins(bins_path, np.asarray(env.motor_bounds, float), expect_source_seed)
     return run_to_file("reuse", env, params, seed, out, bins=bins, inputs=[Path(bins_path), *inputs],
                        resume=resume)
 

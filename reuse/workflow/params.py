@@ -113,10 +113,10 @@ class Experiment:
             return None
         return self.explore_seed(rep) if kind == "explore" else self.reuse_seed(rep)
 
-    def expect_seed_args(self, kind, name, rep) -> list[str]:
+    def expect_seed_args(self, kind, name, rep, flag="--expect-seed") -> list[str]:
         """`--expect-seed` of a stage reading that run (none for a recorded run)."""
         seed = self.seed_of(kind, name, rep)
-        return [] if seed is None else ["--expect-seed", str(seed)]
+        return [] if seed is None else [flag, str(seed)]
 
     def exploration_params(self) -> dict:
         """The params EXPLORE and REUSE share, as the config writes them."""

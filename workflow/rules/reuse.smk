@@ -20,9 +20,17 @@ rule reuse_babbling:
         learner=E.learner,
         abandon=E.abandon,
         stage_hash=E.stage_hash["reuse"],
+        # the bins' seed is their source run's; the experiments' copy (no `pair`) reads simulated runs
+        expect_source_seed=lambda w: E.expect_seed_args(
+            "explore",
+            E.pair[w.pair].source if w.get("pair") in E.pair else None,
+            w.rep,
+            "--expect-source-seed",
+        ),
     shell:
         "python -m reuse reuse --task {params.task:q} --bins {input.bins:q} --seed {params.seed:q}"
         " --n {params.n:q} --k-boot {params.k_boot:q} --p-goal {params.p_goal:q}"
         " --p-random {params.p_random:q} --p-transfer {params.p_transfer:q}"
         " --grid-cells {params.grid_cells:q} --saliency-cells {params.saliency_cells:q}"
-        " {params.learner:q} {params.abandon:q} --out {output.run:q} > {log:q} 2>&1"
+        " {params.learner:q} {params.abandon:q} {params.expect_source_seed:q}"
+        " --out {output.run:q} > {log:q} 2>&1"

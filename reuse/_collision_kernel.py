@@ -18,7 +18,6 @@ import logging
 import os
 import shutil
 import subprocess
-import sys
 import sysconfig
 import tempfile
 from pathlib import Path
@@ -115,8 +114,9 @@ int64_t first_collision(int64_t n_poses, int64_t n_cols, const double *cos_t, co
     return -1;
 }
 """
-# IEEE arithmetic as written: no contraction into fused multiply-adds, no fast-math.
-FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
+# IEEE arithmetic as written: no contraction into fused multiply-adds, no fast-math (-O3
+# vectorises without reordering a sum: the same results as -O2, in about half the time).
+FLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
 
 _log = logging.getLogger(__name__)
 _P, _I, _D = ctypes.c_void_p, ctypes.c_int64, ctypes.c_double
@@ -129,7 +129,7 @@ def _compiler() -> str | None:
 
 def _library_name(cc: str) -> str:
     digest = hashlib.sha256("\0".join([SOURCE, cc, *FLAGS]).encode()).hexdigest()[:16]
-    return f"_collision_kernel.{digest}.{sys.implementation.cache_tag}{sysconfig.get_config_var('EXT_SUFFIX')}"
+    return f"_collision_kernel.{digest}{sysconfig.get_config_var('EXT_SUFFIX')}"
 
 
 def _private_dir() -> Path | None:

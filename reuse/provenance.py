@@ -304,7 +304,7 @@ def verify(record: dict, root: Path) -> tuple[list[Problem], dict]:
         if path in followed or disk.current(path) is None:
             return
         followed.add(path)
-        if len(chain) >= MAX_DEPTH:
+        if len(chain) > MAX_DEPTH:
             problems.append(Problem(path, "unreadable", f"lineage deeper than {MAX_DEPTH} levels (a cycle?)", chain))
             return
         recorded, why = disk.inputs(path)

@@ -85,8 +85,8 @@ class Shape:
 
     def node(self, value, field: str, depth: int) -> None:
         if depth > MAX_DEPTH:
-            raise ProvenanceError(f"{self.side}: field '{field}' is nested {depth} levels deep, expected at most "
-                                  f"{MAX_DEPTH}")
+            raise ProvenanceError(f"{self.side}: field '{field}' is {depth} levels of inputs deep, expected at "
+                                  f"most {MAX_DEPTH}")
         self.entry(value, field)
         if value.get("recorded_sha256") is not None and not is_sha(value["recorded_sha256"]):
             self.bad(f"{field}.recorded_sha256", value["recorded_sha256"], "64 hex digits")
@@ -98,7 +98,7 @@ class Shape:
         for i, fig in enumerate(self.entries(record["figures"], "figures")):
             self.entry(fig, f"figures[{i}]")
         for i, node in enumerate(self.entries(record["inputs"], "inputs")):
-            self.node(node, f"inputs[{i}]", 1)
+            self.node(node, f"inputs[{i}]", 0)
         if not is_path(record["sidecar"]):
             self.bad("sidecar", record["sidecar"], "the sidecar's own path")
         if not isinstance(record.get("packages", {}), dict):

@@ -81,7 +81,8 @@ MALFORMED = {
     "inputs a string": (lambda: json.dumps({**_good(), "inputs": "abc"}).encode(), "'inputs' is 'abc'"),
     "100 000 levels": (lambda: json.dumps(_good())[:-1].encode() + b', "x": ' + b"[" * 100_000 + b"]" * 100_000 + b"}",
                        "nested too deeply"),
-    "deep valid nodes": (lambda: json.dumps({**_good(), "inputs": [_deep_nodes(40)]}).encode(), "levels deep"),
+    "deep valid nodes": (lambda: json.dumps({**_good(), "inputs": [_deep_nodes(40)]}).encode(),
+                         "is 17 levels of inputs deep, expected at most 16"),
     "non-UTF-8 byte": (lambda: json.dumps(_good()).encode().replace(b"data/plots", b"data/pl\xffts", 1),
                        "is not UTF-8"),
     "numeric sha256": (lambda: json.dumps({**_good(), "inputs": [{"path": "a.parquet", "sha256": 12345}]}).encode(),
@@ -112,3 +113,10 @@ def test_oversized_sidecar_is_refused_unread(tmp_path, monkeypatch, capsys):
     assert main(["provenance", "big.provenance.json"]) == 2
     err = capsys.readouterr().err.strip()
     assert err == "error: big.provenance.json: larger than 1000 bytes, expected a sidecar of at most that"
+
+
+def test_the_deepest_lineage_a_sidecar_may_hold_is_the_one_it_can_be_built_with(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "ok.provenance.json").write_text(json.dumps({**_good(), "inputs": [_deep_nodes(sidecar.MAX_DEPTH)]}))
+    assert main(["provenance", "ok.provenance.json"]) == 1  # read, then its files are missing
+    assert "missing: x.parquet" in capsys.readouterr().err

@@ -125,7 +125,7 @@ FIGURE = """
 import sys
 from reuse.plots import figures, style, workflow  # noqa: F401  (what a figure script loads)
 assert "seaborn" in sys.modules
-loaded = [m for m in ("scipy.stats", "scipy.cluster") if m in sys.modules]
+loaded = [m for m in ("scipy.stats", "scipy.cluster", "scipy.spatial") if m in sys.modules]
 assert not loaded, loaded
 from scipy import stats  # the claims' tests still get the real module
 assert stats.mannwhitneyu([1, 2, 3], [4, 5, 6]).pvalue > 0
@@ -133,4 +133,5 @@ assert stats.mannwhitneyu([1, 2, 3], [4, 5, 6]).pvalue > 0
 
 
 def test_a_figure_process_loads_seaborn_without_scipy_stats():
+    """Nor scipy.spatial, which only the claims' energy distance needs."""
     _python(FIGURE)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from scipy.spatial.distance import cdist
 
 from ..runfiles import read_evaluation, read_run
 from ..salience import salient as is_salient
@@ -77,6 +76,8 @@ def energy_distance(x, y) -> float:
     x, y = np.asarray(x, float).reshape(-1, 2), np.asarray(y, float).reshape(-1, 2)
     if len(x) < 2 or len(y) < 2:
         return float("nan")
+    from scipy.spatial.distance import cdist  # here: only the claims need it (scipy.spatial: ~0.2 CPU-s)
+
     value = 2 * cdist(x, y).mean() - cdist(x, x).mean() - cdist(y, y).mean()
     return float(np.sqrt(max(value, 0.0)))
 

@@ -242,7 +242,7 @@ def baseline_explore(wd: Path, n: int) -> float:
         return run([sys.executable, "-m", "reuse", "explore", "--task", "cube", "--seed", "0", "--n", str(steps),
                     "--k-boot", str(min(300, steps // 3)), "--out", str(wd / out)], wd, env=env)[0]
 
-    explore(3, "warm-up.parquet")  # a fresh tree compiles the numba kernels once: not part of a run
+    explore(3, "warm-up.parquet")  # a fresh tree builds its compiled kernels once: not part of a run
     return explore(n, "baseline.parquet")
 
 

@@ -8,8 +8,7 @@ import sys
 def exit_now(status: int) -> None:
     """End the process with `status` once the command is done: exit handlers run (logging, the
     profiler, the benchmarks' CPU record) and both streams are flushed, but the interpreter
-    does not free its modules one by one, which took a run process about 0.2 CPU-s (numba's
-    above all) after every output was written and closed."""
+    does not free its modules one by one after every output was written and closed."""
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
         try:

@@ -1,10 +1,11 @@
 """scipy's compiled modules that a run process needs, loaded from their files.
 
-A run needs four of them: LAPACK's Cholesky routines (scipy.linalg._flapack, for the LWLR),
-L-BFGS-B (scipy.optimize._lbfgsb, for the inverse), and the BLAS and LAPACK tables that numba
-looks up when it starts (scipy.linalg.cython_blas, cython_lapack). Importing them the usual way
-runs scipy.linalg's and scipy.optimize's __init__, which load every public function of both
-packages: about 0.4 s of every run process, against a few milliseconds for the four files.
+A run needs three of them: LAPACK's Cholesky routines (scipy.linalg._flapack, for the LWLR),
+L-BFGS-B (scipy.optimize._lbfgsb, for the inverse) and lfilter's routine
+(scipy.signal._sigtools, for the DMP); where numba runs (reuse/_collision_numba.py), also the
+BLAS and LAPACK tables it looks up when it starts (scipy.linalg.cython_blas, cython_lapack).
+Importing them the usual way runs their packages' __init__, which load every public function
+of each: about 0.4 s of every run process, against a few milliseconds for the files.
 Each module goes into sys.modules under its own name, so a later `import scipy.linalg` uses
 that very module (tested). Where scipy's layout has no such file, or the file does not load on
 its own, the module is imported as usual.

@@ -60,3 +60,15 @@ def test_workflow_refuses_a_run_of_another_seed(tiny_run, tmp_path):
     assert (wd / "data/logs/reuse/ball-cube/rep0.log").read_text().strip() == (
         f"error: {BINS}: metadata field 'seed' is 1, expected 0 (the seed of the run asked for)")
     assert not (wd / "data/reuse/ball-cube/rep0.parquet").exists()
+
+
+def test_figure_refuses_an_evaluation_of_another_seed(tiny_run, tmp_path):
+    wd = tiny_run.copy(tmp_path / "wd")
+    swapped = "data/evaluate/explore/ball/rep0.parquet"
+    shutil.copyfile(wd / "data/evaluate/explore/ball/rep1.parquet", wd / swapped)  # the evaluation of seed 1
+    figure = "data/plots/fig5_error.png"
+    proc = snakemake(wd, "--allowed-rules", "fig5", "-j1", figure, check=False)
+    assert proc.returncode != 0, proc.stdout[-2000:]
+    log = (wd / "data/logs/plots/fig5.log").read_text()
+    assert f"{swapped}: metadata field 'seed' is 1, expected 0 (the seed of the run asked for)" in log, log
+    assert not (wd / figure).exists() and not (wd / "data/plots/fig5_error.provenance.json").exists()

@@ -57,16 +57,16 @@ def test_the_workflow_asks_for_the_config_seeds_and_not_a_recording():
                                                                                   str(base["explore"] + 2)]
     label, rep = exp.fig_ref("fig7")
     pair, L = exp.pair[label], exp.layout
-    assert exp.input_seeds("fig7") == {L.explore_run(pair.source, rep): base["explore"] + rep,
+    assert dict(exp.input_seeds("fig7")) == {L.explore_run(pair.source, rep): base["explore"] + rep,
                                        L.explore_run(pair.target, rep): base["explore"] + rep,
                                        L.reuse_run(label, rep): base["reuse"] + rep}
-    curves = exp.input_seeds("fig5", exp.pairs)
+    curves = dict(exp.input_seeds("fig5", exp.pairs))
     assert sorted(curves) == sorted(p for paths in exp.curve_inputs(exp.pairs).values() for p in paths)
-    assert set(exp.input_seeds("claims", exp.pairs)) > set(curves)
+    assert set(dict(exp.input_seeds("claims", exp.pairs))) > set(curves)
     # a recorded run's seed is the recording's: nothing is asked of it
     L.explore_files[pair.source] = [f"recorded/{pair.source}/rep{r}.parquet" for r in range(exp.reps)]
     assert exp.expect_seed_args("explore", pair.source, rep) == []
-    assert L.explore_run(pair.source, rep) not in exp.input_seeds("fig7")
+    assert L.explore_run(pair.source, rep) not in dict(exp.input_seeds("fig7"))
 
 
 def test_reuse_refuses_bins_of_another_source_seed(tree, capsys):

@@ -181,9 +181,10 @@ class Experiment:
             "explore": [[t, r] for t in self.targets_of(pairs) for r in range(self.reps)],
         }
 
-    def input_seeds(self, fig, pairs=()) -> dict:
-        """{file: seed} of the runs behind a figure (an evaluation records its run's seed), which
-        the figure refuses to be drawn from otherwise; recorded runs are left out."""
+    def input_seeds(self, fig, pairs=()) -> list:
+        """[file, seed] pairs of the runs behind a figure (an evaluation records its run's seed),
+        which the figure refuses to be drawn from otherwise; recorded runs are left out. A sorted
+        list, not a dict: rule params stay plain ordered literals."""
         L = self.layout
         if fig in ("fig4", "fig7"):
             label, rep = self.fig_ref(fig)
@@ -199,7 +200,7 @@ class Experiment:
                 runs += [("explore", t, r, L.explore_run(t, r)) for t in self.tasks_of(pairs) for r in range(self.reps)]
                 runs += [("reuse", p, r, L.reuse_run(p, r)) for p in pairs for r in range(self.reps)]
         seeds = {path: self.seed_of(kind, name, rep) for kind, name, rep, path in runs}
-        return {path: seed for path, seed in sorted(seeds.items()) if seed is not None}
+        return [[path, seed] for path, seed in sorted(seeds.items()) if seed is not None]
 
     def fig7_runs(self) -> dict:
         """Fig. 7 shows one repetition: EXPLORE on the source, EXPLORE on the target, and REUSE."""

@@ -17,6 +17,7 @@ include: "workflow/rules/sweep.smk"
 include: "workflow/rules/experiments.smk"
 include: "workflow/rules/learners.smk"
 include: "workflow/rules/abandon.smk"
+include: "workflow/rules/publish.smk"
 
 
 report: "workflow/report/workflow.rst"

@@ -543,4 +543,10 @@ properties:
         items: {$ref: "#/$defs/simple_pair"}
         default: [{source: cube, target: cube2}]
         description: Pairs where reused commands rarely touch the target; abandoning should limit the waste.
+  publish_with_data:
+    type: boolean
+    default: false
+    description: >
+      `snakemake -j2 publish`: put the run's Parquet files themselves in the crate (off: the crate
+      records each one's sha256 and size only).
 required: [tasks, pairs]

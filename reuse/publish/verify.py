@@ -1,0 +1,124 @@
+"""Checking a published crate: every sha256 and size its metadata records against the member
+bytes, each figure's sidecar against the crate (and, where the crate holds the run files, the
+chain they record, as `reuse provenance FIGURE` follows it), and with `data` the same against the
+run files on disk. One line per file named, whatever number of checks it fails."""
+
+from __future__ import annotations
+
+import tempfile
+import zipfile
+from pathlib import Path, PurePosixPath
+
+from ..provenance import SUFFIX, load_record, verify
+from ..runfiles import sha256_file
+from ..sidecar import ProvenanceError, is_sha, read_json, shown
+from .build import ENVIRONMENT, METADATA
+
+
+def _extract(crate: Path, dest: Path) -> list[str]:
+    try:
+        zf = zipfile.ZipFile(crate)
+    except (OSError, zipfile.BadZipFile) as exc:
+        raise ProvenanceError(f"{crate}: not a readable zip file ({exc})") from None
+    with zf:
+        names = zf.namelist()
+        for name in names:
+            p = PurePosixPath(name)
+            if p.is_absolute() or ".." in p.parts or name.endswith("/") or names.count(name) > 1:
+                raise ProvenanceError(f"{crate}: member {name!r} is not a plain relative file name, "
+                                      f"expected one of a crate's files")
+        if METADATA not in names:
+            raise ProvenanceError(f"{crate}: no {METADATA} member, expected an RO-Crate")
+        try:
+            zf.extractall(dest)
+        except (OSError, zipfile.BadZipFile, EOFError) as exc:  # a CRC error is a changed member too
+            raise ProvenanceError(f"{crate}: a member cannot be read ({exc})") from None
+    return names
+
+
+def _entities(crate: Path, dest: Path) -> dict[str, dict]:
+    data = read_json(dest / METADATA, "RO-Crate metadata")
+    graph = data.get("@graph") if isinstance(data, dict) else None
+    if not isinstance(graph, list) or not all(isinstance(e, dict) and isinstance(e.get("@id"), str) for e in graph):
+        raise ProvenanceError(f"{crate}: {METADATA} field '@graph' is {shown(graph)}, expected a list of "
+                              f"entities each with a string '@id'")
+    return {e["@id"]: e for e in graph}
+
+
+def _walk(nodes):
+    for node in nodes:
+        yield node
+        yield from _walk(node.get("inputs", ()))
+
+
+def check_crate(crate, data=None) -> tuple[int, list[str]]:
+    """(files checked, problem lines) for a crate; `data` is the folder the run's recorded paths
+    start from (the workflow's working directory)."""
+    crate = Path(crate)
+    problems: dict[str, str] = {}
+
+    def problem(path, line):
+        problems.setdefault(path, line)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        dest = Path(tmp)
+        names = set(_extract(crate, dest))
+        entities = _entities(crate, dest)
+        recorded: dict[str, str] = {}  # recorded path -> sha256 the crate records
+        for ident, e in sorted(entities.items()):
+            if "sha256" not in e:
+                continue
+            sha = e["sha256"]
+            if not is_sha(sha):
+                raise ProvenanceError(f"{crate}: entity {ident!r} field 'sha256' is {shown(sha)}, expected 64 hex digits")
+            path = e.get("alternateName") if ident.startswith("#") else ident
+            if not isinstance(path, str):
+                raise ProvenanceError(f"{crate}: entity {ident!r} field 'alternateName' is {shown(path)}, "
+                                      f"expected the file's recorded path")
+            recorded[path] = sha
+            if ident.startswith("#"):
+                continue
+            if ident not in names:
+                problem(path, f"missing: {path}: recorded in {METADATA}, not in the crate")
+                continue
+            now = sha256_file(dest / ident)
+            if now != sha:
+                problem(path, f"changed: {path}: sha256 {now[:12]} in the crate, {sha[:12]} recorded in {METADATA}")
+            elif str((dest / ident).stat().st_size) != str(e.get("contentSize")):
+                problem(path, f"changed: {path}: size {(dest / ident).stat().st_size} in the crate, "
+                              f"{shown(e.get('contentSize'))} recorded in {METADATA}")
+        for name in sorted(names - set(recorded) - {METADATA}):
+            problem(name, f"unlisted: {name}: in the crate, not recorded in {METADATA}")
+
+        def check_sidecars(root: Path, where: str, missing_ok):
+            for side in sorted(p for p in names if p.endswith(SUFFIX)):
+                record, _ = load_record(dest / side)
+                found, _ = verify(record, root)
+                for p in found:
+                    if p.what == "missing" and missing_ok(p.path):
+                        continue
+                    problem(p.path, f"{p.line()} ({where})")
+                if root == dest:  # the files left out: the sidecar's hash against the crate's
+                    for node in [*record["figures"], *_walk(record["inputs"])]:
+                        sha = recorded.get(node["path"])
+                        if sha is None:
+                            problem(node["path"], f"missing: {node['path']}: in the lineage of {side}, "
+                                                  f"not in {METADATA}")
+                        elif sha != node["sha256"]:
+                            problem(node["path"], f"changed: {node['path']}: {side} records sha256 "
+                                                  f"{node['sha256'][:12]}, {METADATA} {sha[:12]}")
+
+        included = {p for p in recorded if p in names}
+        check_sidecars(dest, "in the crate", lambda p: p in recorded and p not in included)
+        if data is not None:
+            root = Path(data)
+            if not root.is_dir():
+                raise ProvenanceError(f"{root}: not a folder, expected the run's working directory (--data)")
+            for path, sha in sorted(recorded.items()):
+                full = root / path
+                if full.is_file() and not path.startswith("workflow/") and path not in ("Snakefile", ENVIRONMENT):
+                    now = sha256_file(full)
+                    if now != sha:
+                        problem(path, f"changed: {path}: sha256 {now[:12]} on disk ({root}), {sha[:12]} in the crate")
+            check_sidecars(root, f"on disk in {root}", lambda p: False)
+    return len(recorded), list(problems.values())

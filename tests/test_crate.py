@@ -1,0 +1,232 @@
+"""`snakemake publish`: the tiny run as a Workflow Run RO-Crate, validated offline by roc-validator,
+the same bytes from one build to the next, and `reuse provenance --crate` catching a tampered or
+swapped file in the crate or on disk."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from tests.workflow_support import REPO, outputs, snakemake
+
+CRATE = "data/publish/data.crate.zip"
+METADATA = "ro-crate-metadata.json"
+
+
+def _sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.fixture(scope="module")
+def published(tiny_run, tmp_path_factory):
+    """The tiny run published twice without its data (two builds) and once with it."""
+    work = tiny_run.copy(tmp_path_factory.mktemp("crate") / "work")
+    crates = work.parent / "crates"
+    crates.mkdir()
+    snakemake(work, "-j2", "publish")
+    shutil.copy(work / CRATE, crates / "first.zip")
+    snakemake(work, "-j2", "publish", "--forcerun", "publish")
+    shutil.copy(work / CRATE, crates / "second.zip")
+    snakemake(work, "-j2", "publish", "--config", "publish_with_data=true")
+    shutil.copy(work / CRATE, crates / "with_data.zip")
+    return work, crates
+
+
+def _graph(crate: Path) -> dict[str, dict]:
+    with zipfile.ZipFile(crate) as zf:
+        return {e["@id"]: e for e in json.loads(zf.read(METADATA))["@graph"]}
+
+
+def _ids(value) -> list[str]:
+    return [v["@id"] for v in (value if isinstance(value, list) else [value])]
+
+
+def _rewrite(src: Path, dst: Path, edit) -> Path:
+    """A copy of a zip with edit(name, bytes) -> bytes applied to every member."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for info in zin.infolist():
+            zout.writestr(info, edit(info.filename, zin.read(info)))
+    return dst
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "reuse", "provenance", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=120)
+
+
+def test_crate_holds_the_run_and_its_stages(published):
+    work, crates = published
+    crate = crates / "first.zip"
+    with zipfile.ZipFile(crate) as zf:
+        names = zf.namelist()
+    assert names[0] == METADATA and names[1:] == sorted(names[1:])
+    assert {info.date_time for info in zipfile.ZipFile(crate).infolist()} == {(1980, 1, 1, 0, 0, 0)}
+    plots = [f"data/plots/{p.name}" for p in sorted((work / "data/plots").iterdir()) if p.is_file()]
+    for name in plots + ["config/config.yaml", "config/tiny.yaml", "Snakefile",
+                         "workflow/rules/explore.smk", "workflow/rules/publish.smk",
+                         "workflow/schemas/config.schema.yaml", "environment.txt"]:
+        assert name in names, name
+    assert any(p.endswith(".png") for p in plots) and any(p.endswith(".svg") for p in plots)
+    assert "data/plots/results.md" in names and "data/plots/claims.json" in names
+    assert not [n for n in names if n.endswith(".parquet")]
+    graph = _graph(crate)
+    root = graph["./"]
+    assert root["mainEntity"] == {"@id": "Snakefile"}
+    assert {"ComputationalWorkflow", "File"} <= set(graph["Snakefile"]["@type"])
+    # every Parquet file of the run: its sha256 and size, the file itself left out
+    run_files = outputs(work)
+    assert len(run_files) > 20
+    for rel, path in run_files.items():
+        e = graph[f"#file/{rel}"]
+        assert e["sha256"] == _sha(path) and e["contentSize"] == str(path.stat().st_size)
+    # the software of the run, as its sidecars record it
+    side = json.loads((work / "data/plots/fig5_error.provenance.json").read_text())["packages"]
+    for name in ("python", "snakemake", "reuse"):
+        assert graph[f"#software/{name}"]["version"] == side[name]
+    # each stage an action: the rule, the inputs and parameters its output's metadata records
+    from reuse.provenance import file_metadata
+
+    actions = {i: e for i, e in graph.items() if e.get("@type") == "CreateAction"}
+    rules = {graph[e["instrument"]["@id"]]["name"] for e in actions.values() if e["instrument"]["@id"] != "Snakefile"}
+    assert {"rule explore", "rule transfer_bins", "rule reuse_babbling", "rule evaluate_explore",
+            "rule evaluate_reuse", "rule fig4", "rule fig5", "rule fig6", "rule fig7", "rule coverage",
+            "rule claims"} <= rules
+    for rel in ("data/explore/cube/rep1.parquet", "data/transfer/cube/rep1.parquet",
+                "data/reuse/cube-ball/rep1.parquet", "data/evaluate/reuse/cube-ball/rep1.parquet"):
+        meta = file_metadata(work / rel)
+        act = actions[f"#action/{rel}"]
+        assert _ids(act["result"]) == [f"#file/{rel}"]
+        objects = _ids(act["object"])
+        assert [o for o in objects if o.startswith("#file/")] == [f"#file/{p}" for p in sorted(meta["inputs"])]
+        values = {graph[o]["name"]: graph[o]["value"] for o in objects if graph[o]["@type"] == "PropertyValue"}
+        assert values["seed"] == meta["seed"]
+        for key, v in meta["params"].items():
+            assert values[key] == (v if isinstance(v, (str, int, float)) and not isinstance(v, bool)
+                                   else json.dumps(v, sort_keys=True)), key
+    fig5 = actions["#action/data/plots/fig5_error.png"]
+    assert graph[fig5["instrument"]["@id"]]["name"] == "rule fig5"
+    record = json.loads((work / "data/plots/fig5_error.provenance.json").read_text())
+    assert [o for o in _ids(fig5["object"]) if o.startswith("#file/")] == [f"#file/{n['path']}" for n in record["inputs"]]
+    run = actions["#run"]
+    assert run["instrument"] == {"@id": "Snakefile"}
+    assert {"config/config.yaml", "config/tiny.yaml"} <= set(_ids(run["object"]))
+    # the date the run's code determines: its commit's
+    assert root["datePublished"].startswith("20") and "T" in root["datePublished"]
+
+
+def test_two_builds_are_the_same_bytes(published):
+    _, crates = published
+    assert _sha(crates / "first.zip") == _sha(crates / "second.zip")
+
+
+def test_crate_validates_and_a_broken_id_does_not(published, tmp_path):
+    from reuse.publish.validate import validate_crate
+
+    _, crates = published
+    assert validate_crate(crates / "first.zip") == []
+    assert validate_crate(crates / "with_data.zip") == []
+
+    def break_id(name, data):
+        if name != METADATA:
+            return data
+        meta = json.loads(data)
+        for e in meta["@graph"]:
+            if e["@id"] == "Snakefile":
+                e["@id"] = "Snakefile-not-there"
+        return json.dumps(meta).encode()
+
+    issues = validate_crate(_rewrite(crates / "first.zip", tmp_path / "broken.zip", break_id))
+    assert issues and any("Main Workflow" in i or "mainEntity" in i for i in issues), issues
+
+
+def test_with_data_holds_every_run_file(published):
+    work, crates = published
+    with zipfile.ZipFile(crates / "with_data.zip") as zf:
+        for rel, path in outputs(work).items():
+            assert zf.read(rel) == path.read_bytes(), rel
+
+
+@pytest.mark.parametrize("crate", ["first.zip", "with_data.zip"])
+def test_provenance_crate_verifies(published, crate):
+    work, crates = published
+    proc = _cli("--crate", str(crates / crate))
+    assert proc.returncode == 0, proc.stderr
+    proc = _cli("--crate", str(crates / crate), "--data", str(work))
+    assert proc.returncode == 0, proc.stderr
+
+
+def _problem_lines(proc) -> list[str]:
+    assert proc.returncode == 2, (proc.stdout, proc.stderr)
+    return [line for line in proc.stderr.splitlines() if line.strip()]
+
+
+def test_one_tampered_byte_of_a_figure_is_one_line(published, tmp_path):
+    _, crates = published
+
+    def flip(name, data):
+        return data[:100] + bytes([data[100] ^ 1]) + data[101:] if name == "data/plots/fig5_error.png" else data
+
+    lines = _problem_lines(_cli("--crate", str(_rewrite(crates / "first.zip", tmp_path / "t.zip", flip))))
+    assert len(lines) == 1 and "data/plots/fig5_error.png" in lines[0], lines
+
+
+def test_a_swapped_figure_with_its_hash_edited_is_caught(published, tmp_path):
+    """fig6's PNG put in fig5's place, and the crate's own hash of it edited to match: the
+    figure's sidecar still names the figure it drew."""
+    _, crates = published
+    with zipfile.ZipFile(crates / "first.zip") as zf:
+        other = zf.read("data/plots/fig6_robustness.png")
+    sha = hashlib.sha256(other).hexdigest()
+
+    def swap(name, data):
+        if name == "data/plots/fig5_error.png":
+            return other
+        if name == METADATA:
+            meta = json.loads(data)
+            for e in meta["@graph"]:
+                if e["@id"] == "data/plots/fig5_error.png":
+                    e["sha256"], e["contentSize"] = sha, str(len(other))
+            return json.dumps(meta).encode()
+        return data
+
+    lines = _problem_lines(_cli("--crate", str(_rewrite(crates / "first.zip", tmp_path / "s.zip", swap))))
+    assert len(lines) == 1 and "data/plots/fig5_error.png" in lines[0], lines
+
+
+def test_a_tampered_run_file_in_the_crate_is_one_line(published, tmp_path):
+    _, crates = published
+    rel = "data/explore/cube/rep0.parquet"
+
+    def flip(name, data):
+        return data[:-20] + bytes([data[-20] ^ 1]) + data[-19:] if name == rel else data
+
+    lines = _problem_lines(_cli("--crate", str(_rewrite(crates / "with_data.zip", tmp_path / "t.zip", flip))))
+    assert len(lines) == 1 and rel in lines[0], lines
+
+
+@pytest.mark.parametrize("crate", ["first.zip", "with_data.zip"])
+def test_a_swapped_run_file_on_disk_is_one_line(published, tmp_path, crate):
+    """Another repetition's run copied over a run file of the tree the crate was built from."""
+    work, crates = published
+    copy = tmp_path / "work"
+    shutil.copytree(work / "data", copy / "data", ignore=shutil.ignore_patterns("logs", "publish"))
+    rel = "data/explore/cube/rep0.parquet"
+    shutil.copy(copy / "data/explore/cube/rep1.parquet", copy / rel)
+    lines = _problem_lines(_cli("--crate", str(crates / crate), "--data", str(copy)))
+    assert len(lines) == 1 and rel in lines[0], lines
+    assert _cli("--crate", str(crates / crate)).returncode == 0  # the crate alone still holds together
+
+
+def test_not_a_crate_is_one_line(tmp_path):
+    bad = tmp_path / "x.crate.zip"
+    bad.write_bytes(b"not a zip")
+    proc = _cli("--crate", str(bad))
+    assert proc.returncode == 2 and proc.stderr.strip().startswith("error: ") and len(proc.stderr.splitlines()) == 1
+    assert "x.crate.zip" in proc.stderr and "Traceback" not in proc.stderr

@@ -9,6 +9,7 @@ import re
 from pathlib import Path
 
 from .errors import ReuseError
+from .safefile import open_regular
 
 MAX_DEPTH = 16  # levels of inputs below a figure: evaluation, run, bins, source run, tasks file, ...
 MAX_JSON_BYTES = 64 << 20  # a sidecar (or a JSON input) larger than this is refused unread
@@ -20,9 +21,10 @@ class ProvenanceError(ReuseError):
 
 
 def read_json(path: Path, what: str):
-    """A JSON file of at most MAX_JSON_BYTES, every failure one ProvenanceError line."""
+    """A JSON file of at most MAX_JSON_BYTES, every failure one ProvenanceError line; a FIFO or
+    a device is refused before any read, so it cannot block the check."""
     try:
-        with open(path, "rb") as fh:
+        with open_regular(path, f"the {what}", ProvenanceError) as fh:
             data = fh.read(MAX_JSON_BYTES + 1)
     except OSError as exc:
         raise ProvenanceError(f"{path}: cannot be read ({exc.strerror or exc})") from None

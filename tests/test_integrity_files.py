@@ -18,7 +18,7 @@ import pytest
 from reuse import parquetio
 from reuse import runfiles as rf
 from reuse.cli import main
-from reuse.errors import OutputError, RunFileError
+from reuse.errors import ConfigError, OutputError, RunFileError
 from tests.test_runfiles import _meta, _steps
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -239,3 +239,20 @@ def test_episode_outputs_are_checked(tmp_path, capsys):
     assert main(["episode", "--task", "cube", "--command", str(command), "--record", str(fifo)]) == 2
     _one_line(capsys, "fifo: the output is a FIFO")
     assert blocker.read_text() == "x" and stat.S_ISFIFO(os.lstat(fifo).st_mode)
+
+
+def test_a_special_file_where_a_library_reads_a_whole_file_is_refused_at_once(tmp_path):
+    """A sidecar `reuse provenance` reads, the hardware config of `emulate-bus` and a Motive export:
+    each read in one piece, so a FIFO there would block and /dev/zero would never end."""
+    from reuse.hardware.capture import CaptureError
+    from reuse.hardware.config import load_config
+    from reuse.hardware.motive import read_motive_csv
+    from reuse.sidecar import ProvenanceError, read_json
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    for read, error in ((lambda p: read_json(p, "sidecar"), ProvenanceError), (load_config, ConfigError),
+                        (read_motive_csv, CaptureError)):
+        for path, kind in ((fifo, r"a FIFO \(named pipe\)"), (Path("/dev/zero"), "a character device")):
+            with pytest.raises(error, match=f"is {kind}, expected a regular file"):
+                read(path)

@@ -20,9 +20,11 @@ import yaml
 from . import control_table as ct
 from .. import robot
 from ..errors import ConfigError
+from ..safefile import read_text
 
 DEFAULT_PATH = Path(__file__).resolve().parents[2] / "config" / "hardware.yaml"
 SOFT_LIMIT_MARGIN_DEG = 3.0
+CONFIG_MAX_BYTES = 2**20  # a hand-written YAML file; bounds what a wrong path can make us read
 CAPTURE_SOURCES = ("fk", "natnet", "motive-csv")
 
 DEFAULTS = {
@@ -330,10 +332,7 @@ def _natnet_addresses(c: _Checker, nn: dict) -> None:
 
 def load_config(path: str | Path | None = None) -> HardwareConfig:
     path = Path(path) if path is not None else DEFAULT_PATH
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the hardware config ({exc.strerror})") from None
+    text = read_text(path, CONFIG_MAX_BYTES, "the hardware config", ConfigError)
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

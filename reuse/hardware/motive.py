@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..safefile import read_bytes
 from .capture import CaptureError
 
 UNIT_TO_MM = {"meters": 1000.0, "centimeters": 10.0, "millimeters": 1.0}
@@ -29,6 +30,8 @@ RATE_KEYS = ("Export Frame Rate", "Capture Frame Rate")  # the first present is 
 # Motive's time column is frame number / export rate, printed to 1 us: the frames' spacing
 # matches the header's rate far closer than this.
 RATE_TOLERANCE = 0.01
+# Far above one interaction's take (seconds of frames of a few bodies), so only a wrong file is refused.
+TAKE_MAX_BYTES = 256 * 2**20
 
 
 @dataclass
@@ -51,10 +54,7 @@ def _label(row: list[str]) -> str:
 def read_motive_csv(path, marker: str | None = None) -> MotiveTake:
     """Position track of `marker` (a Name in the export), or of its only rigid body / marker."""
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise CaptureError(f"{path}: cannot read the Motive export ({exc.strerror})") from None
+    data = read_bytes(path, TAKE_MAX_BYTES, "the Motive export", CaptureError)
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

@@ -79,7 +79,8 @@ def test_crate_holds_the_run_and_its_stages(published):
     graph = _graph(crate)
     root = graph["./"]
     assert root["mainEntity"] == {"@id": "Snakefile"}
-    assert {"ComputationalWorkflow", "File"} <= set(graph["Snakefile"]["@type"])
+    assert {"ComputationalWorkflow", "File", "HowTo"} <= set(graph["Snakefile"]["@type"])
+    assert set(_ids(graph["workflow/"]["hasPart"])) == {n for n in names if n.startswith("workflow/") and n != "workflow/"}
     # every Parquet file of the run: its sha256 and size, the file itself left out
     run_files = outputs(work)
     assert len(run_files) > 20
@@ -130,20 +131,24 @@ def test_crate_validates_and_a_broken_id_does_not(published, tmp_path):
     from reuse.publish.validate import validate_crate
 
     _, crates = published
-    assert validate_crate(crates / "first.zip") == []
+    for profile in ("workflow-run-crate-0.5", "provenance-run-crate-0.5"):
+        assert validate_crate(crates / "first.zip", profile) == [], profile
     assert validate_crate(crates / "with_data.zip") == []
 
-    def break_id(name, data):
-        if name != METADATA:
-            return data
-        meta = json.loads(data)
-        for e in meta["@graph"]:
-            if e["@id"] == "Snakefile":
-                e["@id"] = "Snakefile-not-there"
-        return json.dumps(meta).encode()
+    def break_id(ident):
+        def edit(name, data):
+            if name != METADATA:
+                return data
+            meta = json.loads(data)
+            for e in meta["@graph"]:
+                if e["@id"] == ident:
+                    e["@id"] = ident + "-not-there"
+            return json.dumps(meta).encode()
+        return edit
 
-    issues = validate_crate(_rewrite(crates / "first.zip", tmp_path / "broken.zip", break_id))
-    assert issues and any("Main Workflow" in i or "mainEntity" in i for i in issues), issues
+    for ident, expect in (("Snakefile", "Main Workflow"), ("#rule/explore", "instrument")):
+        issues = validate_crate(_rewrite(crates / "first.zip", tmp_path / "broken.zip", break_id(ident)))
+        assert issues and any(expect in i for i in issues), (ident, issues)
 
 
 def test_with_data_holds_every_run_file(published):

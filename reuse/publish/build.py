@@ -25,7 +25,8 @@ from ..runfiles import _git, sha256_file
 CRATE_SUFFIX = ".crate.zip"
 METADATA = "ro-crate-metadata.json"
 PROFILES = {"https://w3id.org/ro/wfrun/process/0.5": ("Process Run Crate", "0.5"),
-            "https://w3id.org/ro/wfrun/workflow/0.5": ("Workflow Run Crate", "0.5")}
+            "https://w3id.org/ro/wfrun/workflow/0.5": ("Workflow Run Crate", "0.5"),
+            "https://w3id.org/ro/wfrun/provenance/0.5": ("Provenance Run Crate", "0.5")}
 SHA256 = {"sha256": "https://w3id.org/ro/terms/workflow-run#sha256"}  # the Workflow Run Crate term
 LICENSE = "https://spdx.org/licenses/BSD-3-Clause"
 WORKFLOW_PARTS = ("workflow/rules/*.smk", "workflow/schemas/*.yaml", "workflow/scripts/*.py",
@@ -77,9 +78,10 @@ class _Graph:
         self.crate = ROCrate(version="1.1")
         self.crate.metadata.extra_terms.update(SHA256)
         self.root, self.with_data = root, with_data
-        self.members: dict[str, Path] = {}  # crate path -> file on disk
+        self.members: dict[str, Path | None] = {}  # crate path -> file on disk (None: a folder)
         self.ids: dict[str, str] = {}  # recorded path -> @id
         self.meta: dict[str, dict | None] = {}
+        self.controls: list[dict] = []  # Provenance Run Crate: each stage's run as a step's execution
 
     def file(self, path: str, source: Path | None = None, *, member: bool | None = None,
              extra: dict | None = None) -> dict:
@@ -127,10 +129,16 @@ class _Graph:
 
     def action(self, rule: str, results: list[str], inputs: list[str], params: dict) -> None:
         ident = f"#action/{results[0]}"
-        tool = f"#rule/{rule}"
+        tool, step = f"#rule/{rule}", f"#step/{rule}"
         if self.crate.get(tool) is None:
             self.crate.add_jsonld({"@id": tool, "@type": "SoftwareApplication", "name": f"rule {rule}",
                                    "description": f"the workflow's rule {rule}", "isPartOf": {"@id": "Snakefile"}})
+            self.crate.add_jsonld({"@id": step, "@type": "HowToStep", "name": f"rule {rule}",
+                                   "workExample": {"@id": tool}})
+        control = f"#control/{results[0]}"
+        self.crate.add_jsonld({"@id": control, "@type": "ControlAction", "name": f"run of rule {rule}",
+                               "instrument": {"@id": step}, "object": {"@id": ident}})
+        self.controls.append({"@id": control})
         self.crate.add_action(self.crate.get(tool), identifier=ident, properties={
             "@type": "CreateAction", "name": f"rule {rule}: {results[0]}",
             "object": [self.file(p) for p in inputs] + self.params(ident, params),
@@ -178,12 +186,17 @@ def build_crate(out, *, outputs, lineage, config_files, overrides=None, with_dat
     crate = g.crate
 
     workflow = crate.add_workflow(repo / "Snakefile", "Snakefile", main=True, lang="snakemake",
-                                  properties={"name": "reuse workflow", "sha256": sha256_file(repo / "Snakefile"),
+                                  properties={"@type": ["File", "SoftwareSourceCode", "ComputationalWorkflow", "HowTo"],
+                                              "name": "reuse workflow", "sha256": sha256_file(repo / "Snakefile"),
                                               "contentSize": str((repo / "Snakefile").stat().st_size)})
     g.ids["Snakefile"] = "Snakefile"
     g.members["Snakefile"] = repo / "Snakefile"
     parts = sorted(str(p.relative_to(repo)) for pattern in WORKFLOW_PARTS for p in repo.glob(pattern) if p.is_file())
-    workflow["hasPart"] = [g.file(p, repo / p, member=True) for p in parts]
+    sources = [g.file(p, repo / p, member=True, extra={"@type": ["File", "SoftwareSourceCode"]}) for p in parts]
+    crate.add_dataset(None, "workflow/", properties={
+        "name": "the workflow's rules, config schema, scripts and report captions, which the Snakefile includes",
+        "hasPart": sources, "isPartOf": {"@id": "Snakefile"}})
+    g.members["workflow/"] = None  # a folder entry: a Dataset is a folder of the payload
     environment = g.file(ENVIRONMENT, repo / ENVIRONMENT, member=True,
                          extra={"description": "every package pinned, as the run's environment was installed"})
 
@@ -246,8 +259,16 @@ def build_crate(out, *, outputs, lineage, config_files, overrides=None, with_dat
         "description": "the run of the workflow that made these figures",
         "object": configs + g.params(run, {f"--config {k}": v for k, v in (overrides or {}).items()}),
         "result": [{"@id": g.ids[p]} for p in outputs]})
+    tools = sorted(i for i in (e.id for e in crate.get_entities()) if i.startswith("#rule/"))
+    workflow["hasPart"] = [{"@id": t} for t in tools]  # the tools it orchestrates: its rules
+    workflow["step"] = [{"@id": "#step/" + t.removeprefix("#rule/")} for t in tools]
+    if crate.get("#software/snakemake") is None:  # sidecars without package versions
+        crate.add_jsonld({"@id": "#software/snakemake", "@type": "SoftwareApplication", "name": "snakemake"})
+    crate.add_jsonld({"@id": "#organize", "@type": "OrganizeAction", "name": "Snakemake's scheduling of the run",
+                      "instrument": {"@id": "#software/snakemake"}, "result": {"@id": run}, "object": g.controls})
     root_ds = crate.root_dataset
     root_ds.append_to("mentions", crate.get(run))
+    root_ds.append_to("mentions", crate.get("#organize"))
     root_ds["name"] = f"reuse run {output_dir}"
     root_ds["description"] = ("The figures and claims of one run of the reuse workflow (Reusing Motor Commands "
                               "to Learn Object Interaction), with every stage that made them.")
@@ -260,15 +281,21 @@ def build_crate(out, *, outputs, lineage, config_files, overrides=None, with_dat
 
 
 def write_zip(out, metadata: dict, members: dict) -> None:
-    """The metadata first, then the members in name order, each with one fixed time and mode."""
+    """The metadata first, then the members in name order (a folder's name ends in /), each with
+    one fixed time and mode."""
     def info(name):
         zi = zipfile.ZipInfo(name, ZIP_TIME)
         zi.compress_type, zi.create_system, zi.external_attr = zipfile.ZIP_DEFLATED, 3, 0o100644 << 16
+        if name.endswith("/"):
+            zi.compress_type, zi.external_attr = zipfile.ZIP_STORED, (0o40755 << 16) | 0x10
         return zi
 
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(out, suffix=".zip") as tmp, zipfile.ZipFile(tmp, "w") as zf:
         zf.writestr(info(METADATA), json.dumps(metadata, indent=1, ensure_ascii=False) + "\n")
         for name in sorted(members):
+            if members[name] is None:
+                zf.writestr(info(name), b"")
+                continue
             with open(members[name], "rb") as src, zf.open(info(name), "w", force_zip64=True) as dst:
                 shutil.copyfileobj(src, dst)

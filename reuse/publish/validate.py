@@ -10,7 +10,7 @@ from pathlib import Path
 
 CONTEXT_URL = "https://w3id.org/ro/crate/1.1/context"
 CONTEXT_FILE = Path(__file__).resolve().parent / "ro-crate-1.1-context.jsonld"
-PROFILE = "workflow-run-crate-0.5"
+PROFILE = "provenance-run-crate-0.5"  # the strictest: it includes Workflow Run Crate's checks
 
 
 def _preload(cache: Path) -> None:

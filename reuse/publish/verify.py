@@ -9,7 +9,7 @@ import tempfile
 import zipfile
 from pathlib import Path, PurePosixPath
 
-from ..provenance import SUFFIX, load_record, verify
+from ..provenance import SUFFIX, file_metadata, load_record, verify
 from ..runfiles import sha256_file
 from ..sidecar import ProvenanceError, is_sha, read_json, shown
 from .build import ENVIRONMENT, METADATA
@@ -24,7 +24,7 @@ def _extract(crate: Path, dest: Path) -> list[str]:
         names = zf.namelist()
         for name in names:
             p = PurePosixPath(name)
-            if p.is_absolute() or ".." in p.parts or name.endswith("/") or names.count(name) > 1:
+            if p.is_absolute() or ".." in p.parts or names.count(name) > 1:
                 raise ProvenanceError(f"{crate}: member {name!r} is not a plain relative file name, "
                                       f"expected one of a crate's files")
         if METADATA not in names:
@@ -33,7 +33,7 @@ def _extract(crate: Path, dest: Path) -> list[str]:
             zf.extractall(dest)
         except (OSError, zipfile.BadZipFile, EOFError) as exc:  # a CRC error is a changed member too
             raise ProvenanceError(f"{crate}: a member cannot be read ({exc})") from None
-    return names
+    return [n for n in names if not n.endswith("/")]  # folder entries hold no bytes
 
 
 def _entities(crate: Path, dest: Path) -> dict[str, dict]:
@@ -110,6 +110,16 @@ def check_crate(crate, data=None) -> tuple[int, list[str]]:
 
         included = {p for p in recorded if p in names}
         check_sidecars(dest, "in the crate", lambda p: p in recorded and p not in included)
+        for path in sorted(included):  # a member's own recorded inputs, left out of the crate or not
+            try:
+                meta = file_metadata(dest / path) if path.endswith((".parquet", ".json")) else None
+            except ProvenanceError as exc:
+                problem(path, f"unreadable: {path}: {str(exc).removeprefix(str(dest / path) + ': ')}")
+                continue
+            inputs = meta.get("inputs") if isinstance(meta, dict) else None
+            for p, sha in sorted(inputs.items()) if isinstance(inputs, dict) else ():
+                if p in recorded and recorded[p] != sha:
+                    problem(p, f"stale: {p}: {path} records sha256 {str(sha)[:12]}, {METADATA} {recorded[p][:12]}")
         if data is not None:
             root = Path(data)
             if not root.is_dir():
@@ -122,3 +132,18 @@ def check_crate(crate, data=None) -> tuple[int, list[str]]:
                         problem(path, f"changed: {path}: sha256 {now[:12]} on disk ({root}), {sha[:12]} in the crate")
             check_sidecars(root, f"on disk in {root}", lambda p: False)
     return len(recorded), list(problems.values())
+
+
+def report(crate, data=None) -> int:
+    """`reuse provenance --crate`: 0 and a summary when every hash holds, else 2 and one line
+    per file named (stderr)."""
+    import sys
+
+    checked, problems = check_crate(crate, data)
+    for line in problems:
+        print(line, file=sys.stderr)
+    if problems:
+        return 2
+    where = f" and the run files in {data}" if data is not None else ""
+    print(f"{crate}: all {checked} hashes verified against its members{where}")
+    return 0

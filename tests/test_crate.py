@@ -30,13 +30,20 @@ def published(tiny_run, tmp_path_factory):
     work = tiny_run.copy(tmp_path_factory.mktemp("crate") / "work")
     crates = work.parent / "crates"
     crates.mkdir()
-    snakemake(work, "-j2", "publish")
-    shutil.copy(work / CRATE, crates / "first.zip")
-    snakemake(work, "-j2", "publish", "--forcerun", "publish")
-    shutil.copy(work / CRATE, crates / "second.zip")
-    snakemake(work, "-j2", "publish", "--config", "publish_with_data=true")
-    shutil.copy(work / CRATE, crates / "with_data.zip")
+    for name, args in (("first", ()), ("second", ("--forcerun", "publish")),
+                       ("with_data", ("--config", "publish_with_data=true"))):
+        proc = snakemake(work, "-j2", "publish", *args, check=False)
+        if (work / CRATE).is_file():
+            shutil.copy(work / CRATE, crates / f"{name}.zip")
+        else:  # each test that reads it fails with Snakemake's own words
+            (crates / f"{name}.log").write_text(proc.stdout[-2000:] + proc.stderr[-4000:])
     return work, crates
+
+
+def _crate(crates: Path, name: str) -> Path:
+    path = crates / f"{name}.zip"
+    assert path.is_file(), (crates / f"{name}.log").read_text()
+    return path
 
 
 def _graph(crate: Path) -> dict[str, dict]:
@@ -63,7 +70,7 @@ def _cli(*args, cwd=None):
 
 def test_crate_holds_the_run_and_its_stages(published):
     work, crates = published
-    crate = crates / "first.zip"
+    crate = _crate(crates, "first")
     with zipfile.ZipFile(crate) as zf:
         names = zf.namelist()
     assert names[0] == METADATA and names[1:] == sorted(names[1:])
@@ -124,7 +131,7 @@ def test_crate_holds_the_run_and_its_stages(published):
 
 def test_two_builds_are_the_same_bytes(published):
     _, crates = published
-    assert _sha(crates / "first.zip") == _sha(crates / "second.zip")
+    assert _sha(_crate(crates, "first")) == _sha(_crate(crates, "second"))
 
 
 def test_crate_validates_and_a_broken_id_does_not(published, tmp_path):
@@ -132,8 +139,8 @@ def test_crate_validates_and_a_broken_id_does_not(published, tmp_path):
 
     _, crates = published
     for profile in ("workflow-run-crate-0.5", "provenance-run-crate-0.5"):
-        assert validate_crate(crates / "first.zip", profile) == [], profile
-    assert validate_crate(crates / "with_data.zip") == []
+        assert validate_crate(_crate(crates, "first"), profile) == [], profile
+    assert validate_crate(_crate(crates, "with_data")) == []
 
     def break_id(ident):
         def edit(name, data):
@@ -147,23 +154,23 @@ def test_crate_validates_and_a_broken_id_does_not(published, tmp_path):
         return edit
 
     for ident, expect in (("Snakefile", "Main Workflow"), ("#rule/explore", "instrument")):
-        issues = validate_crate(_rewrite(crates / "first.zip", tmp_path / "broken.zip", break_id(ident)))
+        issues = validate_crate(_rewrite(_crate(crates, "first"), tmp_path / "broken.zip", break_id(ident)))
         assert issues and any(expect in i for i in issues), (ident, issues)
 
 
 def test_with_data_holds_every_run_file(published):
     work, crates = published
-    with zipfile.ZipFile(crates / "with_data.zip") as zf:
+    with zipfile.ZipFile(_crate(crates, "with_data")) as zf:
         for rel, path in outputs(work).items():
             assert zf.read(rel) == path.read_bytes(), rel
 
 
-@pytest.mark.parametrize("crate", ["first.zip", "with_data.zip"])
+@pytest.mark.parametrize("crate", ["first", "with_data"])
 def test_provenance_crate_verifies(published, crate):
     work, crates = published
-    proc = _cli("--crate", str(crates / crate))
+    proc = _cli("--crate", str(_crate(crates, crate)))
     assert proc.returncode == 0, proc.stderr
-    proc = _cli("--crate", str(crates / crate), "--data", str(work))
+    proc = _cli("--crate", str(_crate(crates, crate)), "--data", str(work))
     assert proc.returncode == 0, proc.stderr
 
 
@@ -178,7 +185,7 @@ def test_one_tampered_byte_of_a_figure_is_one_line(published, tmp_path):
     def flip(name, data):
         return data[:100] + bytes([data[100] ^ 1]) + data[101:] if name == "data/plots/fig5_error.png" else data
 
-    lines = _problem_lines(_cli("--crate", str(_rewrite(crates / "first.zip", tmp_path / "t.zip", flip))))
+    lines = _problem_lines(_cli("--crate", str(_rewrite(_crate(crates, "first"), tmp_path / "t.zip", flip))))
     assert len(lines) == 1 and "data/plots/fig5_error.png" in lines[0], lines
 
 
@@ -186,7 +193,7 @@ def test_a_swapped_figure_with_its_hash_edited_is_caught(published, tmp_path):
     """fig6's PNG put in fig5's place, and the crate's own hash of it edited to match: the
     figure's sidecar still names the figure it drew."""
     _, crates = published
-    with zipfile.ZipFile(crates / "first.zip") as zf:
+    with zipfile.ZipFile(_crate(crates, "first")) as zf:
         other = zf.read("data/plots/fig6_robustness.png")
     sha = hashlib.sha256(other).hexdigest()
 
@@ -201,7 +208,7 @@ def test_a_swapped_figure_with_its_hash_edited_is_caught(published, tmp_path):
             return json.dumps(meta).encode()
         return data
 
-    lines = _problem_lines(_cli("--crate", str(_rewrite(crates / "first.zip", tmp_path / "s.zip", swap))))
+    lines = _problem_lines(_cli("--crate", str(_rewrite(_crate(crates, "first"), tmp_path / "s.zip", swap))))
     assert len(lines) == 1 and "data/plots/fig5_error.png" in lines[0], lines
 
 
@@ -212,11 +219,11 @@ def test_a_tampered_run_file_in_the_crate_is_one_line(published, tmp_path):
     def flip(name, data):
         return data[:-20] + bytes([data[-20] ^ 1]) + data[-19:] if name == rel else data
 
-    lines = _problem_lines(_cli("--crate", str(_rewrite(crates / "with_data.zip", tmp_path / "t.zip", flip))))
+    lines = _problem_lines(_cli("--crate", str(_rewrite(_crate(crates, "with_data"), tmp_path / "t.zip", flip))))
     assert len(lines) == 1 and rel in lines[0], lines
 
 
-@pytest.mark.parametrize("crate", ["first.zip", "with_data.zip"])
+@pytest.mark.parametrize("crate", ["first", "with_data"])
 def test_a_swapped_run_file_on_disk_is_one_line(published, tmp_path, crate):
     """Another repetition's run copied over a run file of the tree the crate was built from."""
     work, crates = published
@@ -224,9 +231,9 @@ def test_a_swapped_run_file_on_disk_is_one_line(published, tmp_path, crate):
     shutil.copytree(work / "data", copy / "data", ignore=shutil.ignore_patterns("logs", "publish"))
     rel = "data/explore/cube/rep0.parquet"
     shutil.copy(copy / "data/explore/cube/rep1.parquet", copy / rel)
-    lines = _problem_lines(_cli("--crate", str(crates / crate), "--data", str(copy)))
+    lines = _problem_lines(_cli("--crate", str(_crate(crates, crate)), "--data", str(copy)))
     assert len(lines) == 1 and rel in lines[0], lines
-    assert _cli("--crate", str(crates / crate)).returncode == 0  # the crate alone still holds together
+    assert _cli("--crate", str(_crate(crates, crate))).returncode == 0  # the crate alone still holds together
 
 
 def test_not_a_crate_is_one_line(tmp_path):
@@ -234,4 +241,4 @@ def test_not_a_crate_is_one_line(tmp_path):
     bad.write_bytes(b"not a zip")
     proc = _cli("--crate", str(bad))
     assert proc.returncode == 2 and proc.stderr.strip().startswith("error: ") and len(proc.stderr.splitlines()) == 1
-    assert "x.crate.zip" in proc.stderr and "Traceback" not in proc.stderr
+    assert "x.crate.zip: not a readable zip file" in proc.stderr and "Traceback" not in proc.stderr

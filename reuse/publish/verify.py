@@ -92,7 +92,11 @@ def check_crate(crate, data=None) -> tuple[int, list[str]]:
 
         def check_sidecars(root: Path, where: str, missing_ok):
             for side in sorted(p for p in names if p.endswith(SUFFIX)):
-                record, _ = load_record(dest / side)
+                try:
+                    record, _ = load_record(dest / side)
+                except ProvenanceError as exc:
+                    problem(side, f"unreadable: {side}: {str(exc).removeprefix(str(dest / side) + ': ')}")
+                    continue
                 found, _ = verify(record, root)
                 for p in found:
                     if p.what == "missing" and missing_ok(p.path):

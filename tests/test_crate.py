@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import shutil
 import subprocess
 import sys
 import zipfile
+from datetime import datetime, timezone
 from pathlib import Path
 
 import pytest
@@ -125,8 +127,28 @@ def test_crate_holds_the_run_and_its_stages(published):
     run = actions["#run"]
     assert run["instrument"] == {"@id": "Snakefile"}
     assert {"config/config.yaml", "config/tiny.yaml"} <= set(_ids(run["object"]))
-    # the date the run's code determines: its commit's
-    assert root["datePublished"].startswith("20") and "T" in root["datePublished"]
+    # the date the run's code determines: the newest commit date of the code versions recorded
+    commits = {re.search(r"\+g([0-9a-f]+)", file_metadata(p)["code_version"]).group(1) for p in run_files.values()}
+    dates = [subprocess.run(["git", "-C", str(REPO), "show", "-s", "--format=%cI", c], capture_output=True,
+                            text=True, check=True).stdout.strip() for c in commits]
+    assert root["datePublished"] == max(datetime.fromisoformat(d).astimezone(timezone.utc) for d in dates).isoformat()
+
+
+def test_publish_refuses_a_run_that_changed(published, tmp_path):
+    """A run file swapped after the figures were drawn: nothing is published, one line names it."""
+    from reuse.errors import ReuseError
+    from reuse.publish import build_crate
+
+    work, _ = published
+    copy = tmp_path / "work"
+    shutil.copytree(work, copy, ignore=shutil.ignore_patterns("logs", "publish", ".snakemake"))
+    rel = "data/explore/cube/rep0.parquet"
+    shutil.copy(copy / "data/explore/cube/rep1.parquet", copy / rel)
+    out = copy / CRATE
+    with pytest.raises(ReuseError, match=f"changed: {rel}") as exc:
+        build_crate(out, outputs=[f"data/plots/fig5_error.{e}" for e in ("png", "svg", "provenance.json")],
+                    lineage=[], config_files=["config/config.yaml"], root=copy, repo=REPO)
+    assert "\n" not in str(exc.value) and not out.exists()
 
 
 def test_two_builds_are_the_same_bytes(published):

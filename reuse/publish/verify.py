@@ -37,7 +37,10 @@ def _extract(crate: Path, dest: Path) -> list[str]:
 
 
 def _entities(crate: Path, dest: Path) -> dict[str, dict]:
-    data = read_json(dest / METADATA, "RO-Crate metadata")
+    try:
+        data = read_json(dest / METADATA, "RO-Crate metadata")
+    except ProvenanceError as exc:
+        raise ProvenanceError(f"{crate}: {METADATA}{str(exc).removeprefix(str(dest / METADATA))}") from None
     graph = data.get("@graph") if isinstance(data, dict) else None
     if not isinstance(graph, list) or not all(isinstance(e, dict) and isinstance(e.get("@id"), str) for e in graph):
         raise ProvenanceError(f"{crate}: {METADATA} field '@graph' is {shown(graph)}, expected a list of "

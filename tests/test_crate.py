@@ -151,6 +151,23 @@ def test_publish_refuses_a_run_that_changed(published, tmp_path):
     assert "\n" not in str(exc.value) and not out.exists()
 
 
+def test_publish_is_not_part_of_all(tiny_run):
+    assert tiny_run.jobs and not [j for j in tiny_run.jobs if j.startswith("publish:")]
+
+
+def test_crate_path_and_date_without_a_commit(tmp_path, monkeypatch):
+    from reuse.errors import ReuseError
+    from reuse.publish.build import crate_path, run_date
+
+    assert crate_path("data") == "data/publish/data.crate.zip"
+    assert crate_path("data/hardware-analogue/") == "data/hardware-analogue/publish/hardware-analogue.crate.zip"
+    monkeypatch.delenv("SOURCE_DATE_EPOCH", raising=False)
+    with pytest.raises(ReuseError, match="SOURCE_DATE_EPOCH"):  # no git repository there: no date of its own
+        run_date({"0.1.0+gdeadbeef1234"}, tmp_path)
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "86400")
+    assert run_date({"0.1.0+gdeadbeef1234"}, tmp_path) == "1970-01-02T00:00:00+00:00"
+
+
 def test_two_builds_are_the_same_bytes(published):
     _, crates = published
     assert _sha(_crate(crates, "first")) == _sha(_crate(crates, "second"))

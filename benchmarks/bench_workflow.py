@@ -290,7 +290,8 @@ def print_report(result: dict):
     for r in claims["rows"]:
         print(f"  {r['id']} {r['subject']} [{r['status'].upper()}]: {r['measured']}")
     if base:  # a baseline revision from before the claim rows has none: then they differ
-        same = base["claims"].get("rows") == claims["rows"] and base["claims"]["counts"] == claims["counts"]
+        same = (_rows_as_of(claims["rows"], base["claims"].get("rows")) == base["claims"].get("rows")
+                and base["claims"]["counts"] == claims["counts"])
         print(f"  same claim rows and counts as {label}: {same}")
         verdicts = [(r["id"], r["subject"], r["status"]) for r in claims["rows"]]
         base_verdicts = [(r["id"], r["subject"], r["status"]) for r in base["claims"].get("rows", [])]
@@ -299,6 +300,13 @@ def print_report(result: dict):
     for name, per in claims["counts"].items():
         cells = ", ".join(f"{s} {v['salient']}/{v['total']} ({100 * v['rate']:.1f} %)" for s, v in per.items())
         print(f"  {name}: {cells}")
+
+
+def _rows_as_of(rows, base_rows):
+    """The claim rows without the fields a baseline's rows do not have yet and that are empty here
+    (a `reason` is set only for a row that is not measurable): a new field alone is no change."""
+    known = {k for r in base_rows or () for k in r}
+    return [{k: v for k, v in r.items() if k in known or v is not None} for r in rows]
 
 
 def print_startup(now: dict, base: dict | None, label: str):

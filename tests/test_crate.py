@@ -4,12 +4,13 @@ swapped file in the crate or on disk."""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import io
 import json
 import re
 import shutil
 import subprocess
-import sys
 import zipfile
 from datetime import datetime, timezone
 from pathlib import Path
@@ -65,9 +66,17 @@ def _rewrite(src: Path, dst: Path, edit) -> Path:
     return dst
 
 
-def _cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "reuse", "provenance", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=120)
+def _cli(*args):
+    """`reuse provenance ARGS` in this process: (exit code, stdout, stderr)."""
+    from reuse.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(["provenance", *args])
+        except SystemExit as exc:  # argparse's own errors
+            code = exc.code
+    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())
 
 
 def test_crate_holds_the_run_and_its_stages(published):

@@ -31,15 +31,15 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from reuse import arm, dmp  # noqa: E402
-from reuse.environment import SimEnvironment  # noqa: E402
+from reuse.robot import arm, dmp  # noqa: E402
+from reuse.sim.environment import SimEnvironment  # noqa: E402
 from reuse.hardware import capture as cap  # noqa: E402
 from reuse.hardware.config import load_config  # noqa: E402
 from reuse.hardware.driver import ArmDriver  # noqa: E402
 from reuse.hardware.emulator import BusEmulator  # noqa: E402
 from reuse.hardware.realtime import RealTimeSlots  # noqa: E402
-from reuse.scene import run_marker_path  # noqa: E402
-from reuse.task import resolve_task  # noqa: E402
+from reuse.sim.scene import run_marker_path  # noqa: E402
+from reuse.sim.task import resolve_task  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
 BUDGET_MS = 10.0

@@ -41,17 +41,17 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from reuse import evaluation as ev  # noqa: E402
-from reuse.environment import SimEnvironment  # noqa: E402
+from reuse.sim.environment import SimEnvironment  # noqa: E402
 from reuse.exploration.explore import ExplorationParams  # noqa: E402
 from reuse.exploration.grid import SensoryGrid  # noqa: E402
 from reuse.exploration.reuse import ReuseBins  # noqa: E402
-from reuse.exploration.runner import run_to_file  # noqa: E402
+from reuse.stages.runner import run_to_file  # noqa: E402
 from reuse.exploration.transfer import transfer_bins  # noqa: E402
 from reuse.learning.inverse import LBFGSBInverse, nearest_effect_index  # noqa: E402
 from reuse.learning.lwlr import LWLRForwardModel  # noqa: E402
 from reuse.runfiles import read_run  # noqa: E402
 from reuse.salience import salient  # noqa: E402
-from reuse.task import load_tasks  # noqa: E402
+from reuse.sim.task import load_tasks  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
 sys.path.insert(0, str(ROOT / "benchmarks"))

@@ -55,12 +55,12 @@ def child(kind: str, n: int, source: str | None, out: str) -> dict:
     import numpy as np
 
     from reuse import evaluation as ev
-    from reuse.environment import SimEnvironment
+    from reuse.sim.environment import SimEnvironment
     from reuse.exploration.explore import ExplorationParams, Explorer
-    from reuse.exploration.stages import load_reuse_bins
+    from reuse.stages.functions import load_reuse_bins
     from reuse.exploration.transfer import transfer_bins
     from reuse.runfiles import make_metadata, read_run, write_bins, write_run
-    from reuse.task import load_tasks
+    from reuse.sim.task import load_tasks
 
     tasks = load_tasks()
     task = tasks["cube" if kind == "explore" else "ball"]

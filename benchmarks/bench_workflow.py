@@ -2,7 +2,7 @@
 
     python benchmarks/bench_workflow.py                          # full default `snakemake -j2 all`
     python benchmarks/bench_workflow.py --baseline-rev REV       # ... beside the same run at git REV
-    python benchmarks/bench_workflow.py --baseline-rev REV --baseline-paths reuse/scene.py ...
+    python benchmarks/bench_workflow.py --baseline-rev REV --baseline-paths reuse/sim/scene.py ...
                                                                  # ... beside HEAD with those files at REV
     python benchmarks/bench_workflow.py --baseline-rev HEAD --configfile FILE
                                                                  # a config choice beside the default
@@ -199,7 +199,8 @@ def measure(tree: Path, wd: Path, configs: list, jobs: int) -> dict:
             (Path(fake) / tool).chmod(0o755)
         slurm_env = {**quiet_env, "PATH": os.pathsep.join([fake, os.environ.get("PATH", "")])}
         noop_slurm, _ = run(snakemake_cmd(tree, wd, "-n", configs=configs), wd, env=slurm_env)
-    claims = json.loads((wd / "data/plots/claims.json").read_text())
+    # the run's own output_dir (data/, or data/tiny/ for the tiny config of later revisions)
+    claims = json.loads(min(wd.glob("data/**/plots/claims.json")).read_text())
     compute = sum(r["split_s"][k] for r in rules.values() for k in COMPUTE) if profiles else None
     return {"tree": str(tree), "all_wall_s": wall, "cpu_s_jobs": sum(r["cpu_s"] for r in jobs_records),
             "cpu_s_compute": compute, "compute_floor_s": compute / jobs if compute is not None else None,

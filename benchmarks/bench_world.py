@@ -6,7 +6,7 @@ Reports: median time of a non-contact episode (prefilter rejects it; DMP, self-c
 included) and of a contact episode, each against the same episodes with the prefilter and early
 stop disabled (full physics); and the contact rate of random motor babbling per task.
 
---against REV also times the same contact episodes on reuse/scene.py as it was at git revision
+--against REV also times the same contact episodes on reuse/sim/scene.py as it was at git revision
 REV (loaded from `git show` into a module at run time, nothing copied into the tree), one
 episode after the other, so that both see the same machine load; and checks that both give the
 same effects, bit for bit.
@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from reuse import dmp
-from reuse.environment import SimEnvironment, marker_path
-from reuse.task import load_tasks
+from reuse.robot import dmp
+from reuse.sim.environment import SimEnvironment, marker_path
+from reuse.sim.task import load_tasks
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from revision import alternate, module_at  # noqa: E402
@@ -44,9 +44,9 @@ def median_ms(fn, items, repeat=3):
 
 def side_by_side(task, commands, rev: str, repeat: int = 3) -> dict:
     """Contact episodes on today's scene and on the scene at `rev`, alternating, best of `repeat`."""
-    from reuse.scene import Scene
+    from reuse.sim.scene import Scene
 
-    other = module_at(rev, "reuse/scene.py").Scene(task)
+    other = module_at(rev, "reuse/sim/scene.py").Scene(task)
     here = Scene(task)
     paths = [marker_path(x) for x in commands]
     t_here, t_other, results = alternate(lambda p: here.run(p[0], p[2]), lambda p: other.run(p[0], p[2]), paths,
@@ -64,7 +64,7 @@ def main(argv=None):
     ap.add_argument("--episodes", type=int, default=60, help="episodes per timing")
     ap.add_argument("--quick", action="store_true", help="small sample sizes (smoke run)")
     ap.add_argument("--against", metavar="REV", default=None,
-                    help="also time contact episodes on reuse/scene.py at this git revision, side by side")
+                    help="also time contact episodes on reuse/sim/scene.py at this git revision, side by side")
     args = ap.parse_args(argv)
     if args.quick:
         args.n_contact, args.episodes = 500, 10

@@ -18,7 +18,7 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def module_at(rev: str, path: str) -> types.ModuleType:
-    """`path` (e.g. "reuse/scene.py") at git revision `rev`, as a module of its package."""
+    """`path` (e.g. "reuse/sim/scene.py") at git revision `rev`, as a module of its package."""
     src = subprocess.run(["git", "-C", str(REPO), "show", f"{rev}:{path}"], capture_output=True, text=True,
                          check=True).stdout
     package = ".".join(Path(path).parent.parts)

@@ -2,7 +2,7 @@
 
 A run needs three of them: LAPACK's Cholesky routines (scipy.linalg._flapack, for the LWLR),
 L-BFGS-B (scipy.optimize._lbfgsb, for the inverse) and lfilter's routine
-(scipy.signal._sigtools, for the DMP); where numba runs (reuse/_collision_numba.py), also the
+(scipy.signal._sigtools, for the DMP); where numba runs (reuse/robot/_collision_numba.py), also the
 BLAS and LAPACK tables it looks up when it starts (scipy.linalg.cython_blas, cython_lapack).
 Importing them the usual way runs their packages' __init__, which load every public function
 of each: about 0.4 s of every run process, against a few milliseconds for the files.

@@ -9,7 +9,7 @@ import numpy as np
 import pyarrow as pa
 
 from .errors import ConfigError, RunFileError
-from .task import Task
+from .sim.task import Task
 
 
 def motor_columns(dim: int) -> list[str]:

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from .environment import TRAJECTORY_COLUMNS, Recording
+from .sim.environment import TRAJECTORY_COLUMNS, Recording
 from .errors import RunFileError
 from .parquetio import read_json_table, write_table
 from .runfiles import code_version

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from reuse import dmp
-from reuse.task import load_tasks
+from reuse.robot import dmp
+from reuse.sim.task import load_tasks
 from tests.workflow_support import TinyRun
 
 

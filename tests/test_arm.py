@@ -4,8 +4,9 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from reuse import arm, arm_model, dmp
-from reuse.environment import marker_path
+from reuse.robot import arm, dmp
+from reuse.sim import arm_model
+from reuse.sim.environment import marker_path
 from tests.conftest import folding_command, random_commands
 
 

@@ -15,7 +15,7 @@ from reuse.plots import claims_markdown, effects_frame, energy_distance, measure
 from reuse.plots.claims import GOAL_CONTACT_MIN, MOTOR_CONTACT_MAX, directions
 from reuse.plots.results import ResultsError, assemble, load_reasons, results_fragment
 from reuse.plots.workflow import curves_from_inputs
-from reuse.task import load_tasks
+from reuse.sim.task import load_tasks
 from tests.workflow_support import REPO
 
 TICKS = np.array([1, 5, 10, 25, 50, 75, 100, 125, 150, 175, 200])

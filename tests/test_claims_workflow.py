@@ -12,7 +12,7 @@ import pytest
 import yaml
 from scipy import stats
 
-from reuse.task import load_tasks
+from reuse.sim.task import load_tasks
 from tests.workflow_support import REPO, SNAKEFILE
 
 OUT = Path("data/hardware-analogue")  # its output_dir

@@ -9,7 +9,7 @@ import pyarrow.parquet as pq
 import pytest
 from PIL import Image
 
-from reuse.environment import SimEnvironment
+from reuse.sim.environment import SimEnvironment
 from reuse.trajectory import read_trajectory
 from tests.conftest import folding_command, random_commands
 

@@ -90,7 +90,7 @@ def test_same_seed_same_file_rows(chain, tmp_path):
 
 
 def test_task_as_json_object(tmp_path):
-    from reuse.task import load_tasks
+    from reuse.sim.task import load_tasks
 
     spec = json.dumps(load_tasks()["cube2"].to_dict())
     assert main(["explore", "--task", spec, "--seed", "1", "--n", "5", "--k-boot", "5",

@@ -1,5 +1,5 @@
-"""The first-collision search in C (reuse/_collision_kernel.py) is numba's version
-(reuse/_collision_numba.py) bit for bit, and a process with no C compiler runs numba's."""
+"""The first-collision search in C (reuse/robot/_collision_kernel.py) is numba's version
+(reuse/robot/_collision_numba.py) bit for bit, and a process with no C compiler runs numba's."""
 
 import os
 import subprocess
@@ -7,8 +7,8 @@ import sys
 
 import numpy as np
 
-from reuse import _collision_kernel, arm, dmp
-from reuse._collision_numba import first_collision as numba_first_collision
+from reuse.robot import _collision_kernel, arm, dmp
+from reuse.robot._collision_numba import first_collision as numba_first_collision
 from tests.conftest import random_commands
 
 
@@ -40,7 +40,7 @@ def test_c_and_numba_find_the_same_first_collision(rng):
 
 
 def test_without_a_c_compiler_numba_runs_and_agrees(tmp_path):
-    code = ("import numpy as np; from reuse import _collision_kernel, arm;"
+    code = ("import numpy as np; from reuse.robot import _collision_kernel, arm;"
             "q = np.random.default_rng(3).uniform(-1, 1, (300, 6)) * 90.0;"
             "print(type(_collision_kernel.first_collision).__name__, arm.first_self_collision(q))")
     env = {**os.environ, "CC": str(tmp_path / "no-such-cc"), "PATH": str(tmp_path)}

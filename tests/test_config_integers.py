@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from reuse.errors import ConfigError
-from reuse.task import Task, load_tasks, resolve_task
+from reuse.sim.task import Task, load_tasks, resolve_task
 from reuse.workflow import config as wfconfig
 from tests.workflow_support import REPO
 

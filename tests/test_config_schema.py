@@ -119,7 +119,7 @@ def _keys(schema, prefix=""):
 
 
 def test_every_key_has_type_description_and_default():
-    """Task keys excepted: their defaults are config/tasks.yaml's and reuse.task.Task's."""
+    """Task keys excepted: their defaults are config/tasks.yaml's and reuse.sim.task.Task's."""
     missing = []
     for path, sub in _keys(SCHEMA):
         if "description" not in sub:
@@ -197,8 +197,8 @@ def test_schema_defaults_are_the_exploration_params():
 
 
 def test_task_keys_are_the_task_model():
-    """Every key of reuse.task.Task (and its physics) is a typed key of the schema, no more."""
-    from reuse.task import _PHYSICS_RANGES, Physics, Task
+    """Every key of reuse.sim.task.Task (and its physics) is a typed key of the schema, no more."""
+    from reuse.sim.task import _PHYSICS_RANGES, Physics, Task
 
     task_schema = SCHEMA["properties"]["tasks"]["additionalProperties"]["properties"]
     assert {f.name for f in dataclasses.fields(Task)} - {"name"} == set(task_schema) - set(wfconfig.WORKFLOW_TASK_KEYS)
@@ -211,7 +211,7 @@ def test_task_keys_are_the_task_model():
 @pytest.mark.parametrize("name", ["cube", "ball", "cube2"])
 def test_workflow_tasks_are_the_cli_tasks(name):
     """config.yaml names its tasks; each is config/tasks.yaml's, which `--task NAME` reads."""
-    from reuse.task import load_tasks
+    from reuse.sim.task import load_tasks
 
     assert CONFIG["tasks"][name] == {}
     cfg, _ = wfconfig.load([REPO / "config/config.yaml"])

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from reuse import dmp
+from reuse.robot import dmp
 from tests.conftest import random_commands
 
 

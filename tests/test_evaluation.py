@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from reuse import evaluation as ev
-from reuse.environment import SimEnvironment
+from reuse.sim.environment import SimEnvironment
 from reuse.exploration.explore import ExplorationParams, explore
 from reuse.salience import salient
 

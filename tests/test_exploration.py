@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 from scipy.stats import binom
 
-from reuse import dmp
-from reuse.environment import Outcome
+from reuse.robot import dmp
+from reuse.sim.environment import Outcome
 from reuse.exploration.explore import ExplorationParams, Explorer, explore, goal_babbling, motor_babbling
 from reuse.exploration.grid import SensoryGrid
 from reuse.exploration.reuse import ReuseBins, reuse
 from reuse.exploration.transfer import transfer_bins
 from reuse.errors import ConfigError
-from reuse.task import load_tasks
+from reuse.sim.task import load_tasks
 
 
 class AnalyticEnvironment:

@@ -6,7 +6,7 @@ import time
 import numpy as np
 import pytest
 
-from reuse import arm, dmp
+from reuse.robot import arm, dmp
 from reuse.hardware import capture as cap
 from reuse.hardware.capture import Calibration, CaptureError, MarkerPath
 from reuse.hardware.motive import read_motive_csv, write_motive_csv

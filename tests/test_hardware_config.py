@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import yaml
 
-from reuse import robot
-from reuse.dmp import JOINT_RANGES_DEG
+from reuse.robot import description as robot
+from reuse.robot.dmp import JOINT_RANGES_DEG
 from reuse.hardware import control_table as ct
 from reuse.errors import ConfigError
 from reuse.hardware.config import DEFAULT_PATH, load_config, validate
@@ -32,7 +32,7 @@ def test_shipped_config_is_the_paper_setup(raw):
 
 def test_servo_ids_and_models_are_the_robot_description():
     """One robot description: the config, the driver's model check and the emulator's default
-    arm all take IDs and models from reuse/robot.py, and its models have a control table."""
+    arm all take IDs and models from reuse/robot/description.py, and its models have a control table."""
     from reuse.hardware.emulator import ServoBus
 
     cfg = load_config()
@@ -46,7 +46,7 @@ def test_servo_ids_and_models_are_the_robot_description():
 
 def test_the_docs_state_the_robot_description_as_the_code_has_it():
     """docs/method.md and docs/hardware.md quote the ranges, signs and control-table addresses:
-    checked against reuse/robot.py and the control table, so the prose cannot drift."""
+    checked against reuse/robot/description.py and the control table, so the prose cannot drift."""
     docs = Path(__file__).resolve().parent.parent / "docs"
     method, hardware = (docs / "method.md").read_text(), (docs / "hardware.md").read_text()
     ranges = ", ".join(f"{r:g}" for r in robot.JOINT_RANGES_DEG)
@@ -73,7 +73,7 @@ def set_key(raw, dotted, value):
 
 @pytest.mark.parametrize("key, value, message", [
     ("servos.models", [64, 64, 64, 28, 28, 12], r"key 'servos.models' is no longer a hardware setting: the servo "
-                                                r"models of each joint are the robot description's \(reuse/robot.py"),
+                                                r"models of each joint are the robot description's \(reuse/robot/description.py"),
     ("servos.ids", [1, 2, 3, 4, 5, 5], r"key 'servos.ids' is no longer a hardware setting: the servo IDs"),
     ("servos.zero_offsets_ticks", [0, 0, 0, "x", 0, 0], r"key 'servos.zero_offsets_ticks\[3\]' is 'x'"),
     ("servos.zero_offsets_ticks", [0, 0, 0, 0, 0, 300],

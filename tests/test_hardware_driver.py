@@ -13,7 +13,7 @@ import threading
 import numpy as np
 import pytest
 
-from reuse import arm, dmp
+from reuse.robot import arm, dmp
 from reuse.hardware import control_table as ct
 from reuse.hardware.config import load_config, validate
 from reuse.hardware.driver import ArmDriver, BusError, HardwareError, PortFailure, ServoError, speed_profile
@@ -104,7 +104,7 @@ def test_wrong_model_is_named(config):
     bus = ServoBus.arm(models=(64, 64, 64, 64, 28, 28))
     with BusEmulator(bus) as emu:
         with pytest.raises(HardwareError, match=r"servo 4 \(joint 4\) reports model number 64, expected 28 "
-                                                r"\(RX-28\) per the robot description \(reuse/robot.py\)$"):
+                                                r"\(RX-28\) per the robot description \(reuse/robot/description.py\)$"):
             ArmDriver(config, port=emu.port, packet_timeout_ms=TEST_TIMEOUT_MS).open()
 
 

@@ -14,8 +14,8 @@ import time
 import numpy as np
 import pytest
 
-from reuse import arm, dmp
-from reuse.environment import SimEnvironment
+from reuse.robot import arm, dmp
+from reuse.sim.environment import SimEnvironment
 from reuse.errors import RunFileError
 from reuse.hardware import capture as cap
 from reuse.hardware import control_table as ct
@@ -29,8 +29,8 @@ from reuse.hardware.realtime import STOP_SIGNALS
 from reuse.hardware.natnet_client import FakeNatNetServer
 from reuse.hardware.replay import replay_run
 from reuse.runfiles import Step, make_metadata, read_run, read_steps, write_run
-from reuse.scene import run_marker_path
-from reuse.task import resolve_task
+from reuse.sim.scene import run_marker_path
+from reuse.sim.task import resolve_task
 
 FAST = dmp.DmpParams(real_time_per_tau_s=1.0)
 TIMEOUT_MS = 500.0

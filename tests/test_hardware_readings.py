@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from reuse import dmp
+from reuse.robot import dmp
 from reuse.errors import ReuseError
 from reuse.hardware import control_table as ct
 from reuse.hardware.config import load_config
@@ -15,7 +15,7 @@ from reuse.hardware.driver import ArmDriver, HardwareError
 from reuse.hardware.emulator import BusEmulator, Fault, parse_fault
 from reuse.hardware.hybrid import HybridEnvironment
 from reuse.hardware.journal import PREFIX
-from reuse.task import resolve_task
+from reuse.sim.task import resolve_task
 
 TIMEOUT_MS = 500.0  # widened for the tests only, as in tests/test_hardware_driver.py
 

@@ -9,7 +9,7 @@ import pytest
 from reuse.cli import main
 from reuse.errors import RunFileError
 from reuse.hardware.journal import PREFIX, InteractionJournal
-from reuse.task import resolve_task
+from reuse.sim.task import resolve_task
 
 EFFECT = np.array([12.5, -3.25, 1.0])
 

@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reuse import dmp
+from reuse.robot import dmp
 from reuse.exploration.explore import ExplorationParams
-from reuse.exploration.runner import run_to_file
+from reuse.stages.runner import run_to_file
 from reuse.hardware.config import load_config
 from reuse.hardware.driver import ArmDriver
 from reuse.hardware.emulator import BusEmulator
@@ -27,7 +27,7 @@ from reuse.hardware.hybrid import HybridEnvironment
 from reuse.hardware.journal import PREFIX
 from reuse.hardware.realtime import STOP_SIGNALS
 from reuse.runfiles import read_run
-from reuse.task import resolve_task
+from reuse.sim.task import resolve_task
 
 ROOT = Path(__file__).resolve().parent.parent
 FAST = dmp.DmpParams(real_time_per_tau_s=1.0)  # 2 s trajectories
@@ -51,7 +51,7 @@ import numpy as np
 from dynamixel_sdk import PacketHandler
 import reuse.hardware.hybrid as hybrid
 import reuse.hardware.journal as hjournal
-from reuse.exploration.runner import run_to_file
+from reuse.stages.runner import run_to_file
 from reuse.hardware.driver import ArmDriver
 from reuse.journal import Journal
 from tests.test_hardware_stops import PARAMS, SEED, hardware_env

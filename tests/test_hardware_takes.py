@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-from reuse import arm, dmp
+from reuse.robot import arm, dmp
 from reuse.hardware import capture as cap
 from reuse.hardware.capture import CaptureError
 from reuse.hardware.config import load_config, validate
@@ -20,7 +20,7 @@ from reuse.hardware.emulator import BusEmulator
 from reuse.hardware.hybrid import HybridEnvironment, _MotiveCsvSource
 from reuse.hardware.journal import PREFIX
 from reuse.hardware.motive import read_motive_csv, write_motive_csv
-from reuse.task import resolve_task
+from reuse.sim.task import resolve_task
 
 FAST = dmp.DmpParams(real_time_per_tau_s=1.0)  # 2 s trajectories
 RATE = 100.0

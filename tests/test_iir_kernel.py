@@ -3,8 +3,8 @@
 import numpy as np
 from scipy.signal import lfilter
 
-from reuse import dmp
-from reuse._iir_kernel import lfilter_columns
+from reuse.robot import dmp
+from reuse.robot._iir_kernel import lfilter_columns
 from tests.conftest import random_commands
 
 

@@ -65,8 +65,8 @@ def test_metadata_and_column_names_are_checksummed(run_file):
 
 
 def test_trajectory_files_are_checksummed_too(tmp_path):
-    from reuse.environment import SimEnvironment
-    from reuse.task import load_tasks
+    from reuse.sim.environment import SimEnvironment
+    from reuse.sim.task import load_tasks
     from reuse.trajectory import write_trajectory
 
     env = SimEnvironment(load_tasks()["cube"])

@@ -10,7 +10,7 @@ import pytest
 from reuse import runfiles as rf
 from reuse.cli import main
 from reuse.errors import ConfigError
-from reuse.task import Task, load_tasks
+from reuse.sim.task import Task, load_tasks
 from tests.test_runfiles import _meta, _steps
 
 

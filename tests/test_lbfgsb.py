@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from reuse import dmp
+from reuse.robot import dmp
 from reuse.learning import lbfgsb
 from reuse.learning.inverse import LBFGSBInverse, nearest_effect_index
 from reuse.learning.lwlr import LWLRForwardModel

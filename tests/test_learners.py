@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.stats import kstest
 
-from reuse import dmp
+from reuse.robot import dmp
 from reuse.errors import ConfigError, ReuseError
 from reuse.exploration.explore import ExplorationParams, explore
 from reuse.learning.inverse import nearest_effect_index

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from reuse import dmp
+from reuse.robot import dmp
 from reuse.errors import ReuseError
 from reuse.learning.lwlr import LWLRForwardModel, _pinv
 

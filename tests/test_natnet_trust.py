@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from reuse import arm, dmp
+from reuse.robot import arm, dmp
 from reuse.errors import ConfigError
 from reuse.hardware.capture import CaptureError
 from reuse.hardware.config import load_config, validate
@@ -21,8 +21,8 @@ from reuse.hardware.hybrid import HybridEnvironment
 from reuse.hardware.journal import PREFIX
 from reuse.hardware import natnet_client
 from reuse.hardware.natnet_client import FakeNatNetServer, NatNetCapture, _frame_packet
-from reuse.scene import run_marker_path
-from reuse.task import resolve_task
+from reuse.sim.scene import run_marker_path
+from reuse.sim.task import resolve_task
 
 PERIOD = 1 / 120.0
 GENUINE = (0.25, -0.01, 0.30)    # metres, where the fake Motive sees the body

@@ -11,7 +11,7 @@ from reuse import runfiles as rf
 from reuse.plots import (Style, coverage_curves, effects_frame, end_positions, error_curves,
                          reused_command, robustness, save_figure, sweep_advantage, sweep_summary)
 from reuse.plots.workflow import curves_from_inputs, select_reused_command
-from reuse.task import load_tasks
+from reuse.sim.task import load_tasks
 
 TICKS = np.array([1, 2, 3, 4, 5, 10, 15, 20, 25, 50, 75, 100])
 

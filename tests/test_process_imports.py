@@ -16,11 +16,11 @@ ROOT = Path(__file__).resolve().parent.parent
 RUN = """
 import sys
 import numpy as np
-from reuse import dmp
-from reuse.environment import SimEnvironment
+from reuse.robot import dmp
+from reuse.sim.environment import SimEnvironment
 from reuse.learning.inverse import LBFGSBInverse
 from reuse.learning.lwlr import LWLRForwardModel
-from reuse.task import load_tasks
+from reuse.sim.task import load_tasks
 
 env = SimEnvironment(load_tasks()["cube"])
 b = dmp.motor_bounds()
@@ -84,7 +84,7 @@ def test_reading_a_stage_file_needs_no_pyarrow_dataset(tmp_path):
 
 
 def test_an_evaluation_loads_no_pyarrow_compute_or_yaml(tmp_path):
-    from reuse.task import resolve_task
+    from reuse.sim.task import resolve_task
 
     run, task = tmp_path / "run.parquet", resolve_task("cube").to_json()  # the workflow passes JSON
     _python("import sys; from reuse.cli import main; sys.exit(main(sys.argv[1:]))", "explore", "--task", task,

@@ -10,7 +10,7 @@ from reuse import provenance
 from reuse import runfiles as rf
 from reuse.cli import main
 from reuse.plots.workflow import write_provenance
-from reuse.task import load_tasks
+from reuse.sim.task import load_tasks
 
 
 def _steps(n, seed):

@@ -15,7 +15,7 @@ import pytest
 from reuse.errors import RunFileError
 from reuse.exploration.explore import ExplorationParams
 from reuse.exploration.reuse import ReuseBins
-from reuse.exploration.runner import run_to_file
+from reuse.stages.runner import run_to_file
 from reuse.exploration.transfer import transfer_bins
 from reuse.journal import journal_path
 from reuse.runfiles import read_run

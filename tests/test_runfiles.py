@@ -9,7 +9,7 @@ import pytest
 
 from reuse import runfiles as rf
 from reuse.errors import RunFileError
-from reuse.task import load_tasks
+from reuse.sim.task import load_tasks
 
 
 def _steps(rng, n=12, marker=False):

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from reuse import errors
-from reuse import scene as scene_module
-from reuse.environment import SimEnvironment, marker_path
-from reuse.episode import MARKER_CHUNK, Episode, RestRule
-from reuse.scene import Scene, run_marker_path
-from reuse.task import Task, load_tasks, resolve_task
+from reuse.sim import scene as scene_module
+from reuse.sim.environment import SimEnvironment, marker_path
+from reuse.sim.episode import MARKER_CHUNK, Episode, RestRule
+from reuse.sim.scene import Scene, run_marker_path
+from reuse.sim.task import Task, load_tasks, resolve_task
 from tests.conftest import random_commands
 
 
@@ -146,8 +146,8 @@ def test_bit_identical_across_processes(tasks, rng, tmp_path):
     env = SimEnvironment(tasks["ball"])
     xs = _touching(env, rng, 3)
     here = [env.execute(x).effect.tolist() for x in xs]
-    script = ("import json,sys; import numpy as np; from reuse.environment import SimEnvironment;"
-              "from reuse.task import load_tasks; env=SimEnvironment(load_tasks()['ball']);"
+    script = ("import json,sys; import numpy as np; from reuse.sim.environment import SimEnvironment;"
+              "from reuse.sim.task import load_tasks; env=SimEnvironment(load_tasks()['ball']);"
               "xs=json.load(open(sys.argv[1]));"
               "print(json.dumps([env.execute(np.array(x)).effect.tolist() for x in xs]))")
     path = tmp_path / "xs.json"

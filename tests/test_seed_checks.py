@@ -72,7 +72,7 @@ def test_the_workflow_asks_for_the_config_seeds_and_not_a_recording():
 def test_reuse_refuses_bins_of_another_source_seed(tree, capsys):
     import numpy as np
 
-    from reuse import dmp
+    from reuse.robot import dmp
     from reuse import runfiles as rf
     from tests.test_provenance import _meta
 

@@ -16,7 +16,7 @@ import pytest
 import yaml
 
 from reuse.errors import ConfigError
-from reuse.task import Task
+from reuse.sim.task import Task
 from reuse.workflow import config as wfconfig
 from tests.workflow_support import MICRO, REPO, make_workdir, snakemake
 

@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from reuse import arm, robot
+from reuse.robot import arm, description as robot
 from reuse.cli import main
-from reuse.environment import SimEnvironment
+from reuse.sim.environment import SimEnvironment
 from reuse.errors import ConfigError
-from reuse.task import Task, load_tasks, resolve_task
+from reuse.sim.task import Task, load_tasks, resolve_task
 from reuse.workflow import config as wfconfig
 from tests.workflow_support import REPO
 

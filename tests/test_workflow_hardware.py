@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from reuse import runfiles as rf
-from reuse.environment import marker_path
+from reuse.sim.environment import marker_path
 from tests.workflow_support import REPO, dry_run_jobs, make_workdir, snakemake
 
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}

@@ -9,7 +9,7 @@ import pytest
 from reuse.workflow import config as wfconfig
 from reuse.workflow.codeversion import STAGE_MODULES, stage_files, stage_hash
 from reuse.workflow.layout import Layout
-from reuse.workflow.pairs import Pair
+from reuse.pairs import Pair
 from reuse.workflow.params import Experiment, learner_flags
 from reuse.workflow.sweep import Sweep
 from tests.workflow_support import REPO, dry_run_jobs, make_workdir
@@ -70,7 +70,7 @@ def test_experiment_params(exp):
 
 def test_stage_hash_follows_imports_not_the_cli_stage_modules(tmp_path):
     files = stage_files(REPO, "evaluate")
-    assert "reuse/evaluation.py" in files and "reuse/exploration/stages.py" in files
+    assert "reuse/evaluation.py" in files and "reuse/stages/functions.py" in files
     assert "reuse/exploration/explore.py" not in files  # the stage module's lazy imports are not followed
     assert "reuse/cli/learning.py" in files  # its defaults and argument mapping are (its help texts are not)
     assert set(STAGE_MODULES) == {"explore", "transfer", "reuse", "evaluate", "episode", "plots"}

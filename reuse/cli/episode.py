@@ -57,9 +57,9 @@ def load_command(path: str):
 
 
 def _environment(args, prefilter=True):
-    from ..dmp import check_command
-    from ..environment import SimEnvironment
-    from ..task import resolve_task
+    from ..robot.dmp import check_command
+    from ..sim.environment import SimEnvironment
+    from ..sim.task import resolve_task
 
     task = resolve_task(args.task, args.tasks_file)
     raw = load_command(args.command)
@@ -98,7 +98,7 @@ def _check_folder(path) -> None:
 
 
 def run_render(args) -> int:
-    from ..render import render_episode
+    from ..sim.render import render_episode
 
     _check_folder(args.out)
     env, command = _environment(args)

@@ -74,7 +74,7 @@ def _tasks_file(args):
         return None
     if getattr(args, "tasks_file", None):
         return args.tasks_file
-    from ..task import DEFAULT_TASKS_FILE
+    from ..sim.task import DEFAULT_TASKS_FILE
 
     return DEFAULT_TASKS_FILE
 

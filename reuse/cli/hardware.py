@@ -16,7 +16,7 @@ def register(subparsers) -> None:
                     "from the robot description) on a pseudo-terminal; print its device path, then serve "
                     "until Ctrl-C. Point `reuse explore --backend hardware --port PATH` at it.")
     p.add_argument("--hardware-config", default=None, help="hardware YAML for the baud rate and zero offsets "
-                   "(default config/hardware.yaml); the IDs and models are reuse/robot.py's")
+                   "(default config/hardware.yaml); the IDs and models are reuse/robot/description.py's")
     p.add_argument("--link", default=None, help="also create this symlink to the device (e.g. /tmp/reuse-bus)")
     p.add_argument("--noise-ticks", type=float, default=0.0, help="uniform potentiometer noise on present "
                    "position reads, in ticks (default 0)")
@@ -82,7 +82,7 @@ def run_emulate_bus(args) -> int:
 @guarded("--run")
 def run_replay(args) -> int:
     from ..hardware.replay import replay_run
-    from ..task import resolve_task
+    from ..sim.task import resolve_task
 
     task = resolve_task(args.task, args.tasks_file)
     summary = replay_run(args.run, task, args.out, prefilter=not args.no_prefilter)

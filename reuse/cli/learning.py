@@ -172,7 +172,7 @@ def _setup_logging():
 
 
 def _task(args):
-    from ..task import resolve_task
+    from ..sim.task import resolve_task
 
     return resolve_task(args.task, args.tasks_file)
 
@@ -183,7 +183,7 @@ def _task_inputs(args) -> list:
         return []
     import os
 
-    from ..task import DEFAULT_TASKS_FILE
+    from ..sim.task import DEFAULT_TASKS_FILE
 
     if args.tasks_file:
         return [Path(args.tasks_file)]
@@ -192,7 +192,7 @@ def _task_inputs(args) -> list:
 
 
 def _environment(args, task):
-    from ..exploration.stages import make_environment
+    from ..stages.functions import make_environment
 
     return make_environment(task, args.backend, out=args.out, hardware_config=args.hardware_config,
                             port=args.port, resume=bool(getattr(args, "resume", False)))
@@ -206,7 +206,7 @@ def _params(args, reuse: bool) -> ExplorationParams:
 
 @guarded()
 def run_explore(args) -> int:
-    from ..exploration.stages import explore_to_file
+    from ..stages.functions import explore_to_file
     from ..parquetio import forgo_pandas
 
     forgo_pandas()
@@ -220,7 +220,7 @@ def run_explore(args) -> int:
 
 @guarded("--bins")
 def run_reuse(args) -> int:
-    from ..exploration.stages import reuse_to_file
+    from ..stages.functions import reuse_to_file
     from ..parquetio import forgo_pandas
 
     forgo_pandas()
@@ -234,7 +234,7 @@ def run_reuse(args) -> int:
 
 @guarded("--source")
 def run_transfer(args) -> int:
-    from ..exploration.stages import transfer_to_file
+    from ..stages.functions import transfer_to_file
     from ..parquetio import forgo_pandas
 
     forgo_pandas()
@@ -262,7 +262,7 @@ def _check_evaluation_size(args) -> None:
 
 @guarded("--run")
 def run_evaluate(args) -> int:
-    from ..exploration.stages import evaluate_to_file
+    from ..stages.functions import evaluate_to_file
     from ..parquetio import forgo_pandas
 
     forgo_pandas()

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..arm import forward_kinematics
+from ..robot.arm import forward_kinematics
 from ..errors import ReuseError
 
 

@@ -6,7 +6,7 @@ The marker sits on the tip, so the capture and the forward kinematics of the mea
 mount and the instants of camera frames against joint reads (at the tip's ~1 m/s, 10 mm per
 100 Hz cycle; the emulator's tests see at most ~5 mm). A capture further off than
 MAX_FK_DEVIATION_MM, the size of the smallest task object, is not this arm's tip: wrong units,
-a wrong or shifted take, a ghost. Positions beyond the reach of the DH chain (reuse/robot.py)
+a wrong or shifted take, a ghost. Positions beyond the reach of the DH chain (reuse/robot/description.py)
 plus that bound are impossible anywhere in a take.
 """
 
@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import capture as cap
-from .. import robot
+from ..robot import description as robot
 
 MAX_FK_DEVIATION_MM = 25.0
 # Each DH row moves d along z and r along x: at most hypot(d, r) from where it starts.

@@ -18,7 +18,7 @@ import numpy as np
 import yaml
 
 from . import control_table as ct
-from .. import robot
+from ..robot import description as robot
 from ..errors import ConfigError
 from ..safefile import read_text
 
@@ -29,7 +29,7 @@ CAPTURE_SOURCES = ("fk", "natnet", "motive-csv")
 
 DEFAULTS = {
     "bus": {"port": "/dev/ttyUSB0", "baud_rate": 1000000, "protocol": 1.0, "packet_timeout_ms": None},
-    "servos": {  # IDs and models are the robot description's (reuse/robot.py)
+    "servos": {  # IDs and models are the robot description's (reuse/robot/description.py)
         "zero_offsets_ticks": [0] * robot.N_JOINTS,
         "directions": [1] * robot.N_JOINTS,
         "soft_limits_deg": [[-r - SOFT_LIMIT_MARGIN_DEG, r + SOFT_LIMIT_MARGIN_DEG]
@@ -90,7 +90,7 @@ class _Checker:
             if path in MOVED_TO_ROBOT:
                 raise ConfigError(f"{self.source}: key '{path}' is no longer a hardware setting: the servo "
                                   f"{MOVED_TO_ROBOT[path]} of each joint are the robot description's "
-                                  f"(reuse/robot.py, JOINTS)")
+                                  f"(reuse/robot/description.py, JOINTS)")
             if key not in defaults:
                 raise ConfigError(f"{self.source}: unknown key '{path}', expected one of "
                                   f"{', '.join(sorted(defaults))}")

@@ -84,7 +84,7 @@ MODELS = {
     64: Model(64, "RX-64", 63.7, 180, 0.030),  # 0.157 s/60 deg at 18 V
     28: Model(28, "RX-28", 79.4, 160, 0.025),  # 0.126 s/60 deg at 18.5 V; run at 16 V
 }
-MODEL_NUMBERS = {m.name: m.number for m in MODELS.values()}  # reuse/robot.py names the models
+MODEL_NUMBERS = {m.name: m.number for m in MODELS.values()}  # reuse/robot/description.py names the models
 
 
 def model_numbers(names) -> list[int]:
@@ -145,7 +145,7 @@ class JointMap:
     ticks = 512 + zero_offset_ticks + direction * command_deg / DEG_PER_TICK (rounded), so a
     command of 0 deg is the calibrated zero pose and positive commands turn counter-clockwise
     (increasing ticks) unless the servo is mounted reversed (direction -1). The DH model then
-    uses q = reuse.robot.JOINT_SIGNS * command; the servo map never touches those signs.
+    uses q = reuse.robot.description.JOINT_SIGNS * command; the servo map never touches those signs.
     """
 
     zero_offsets_ticks: np.ndarray  # (6,) int

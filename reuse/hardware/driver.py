@@ -28,7 +28,7 @@ from .config import HardwareConfig
 from .joint_log import JointLog, speed_profile
 from .readings import ReadingCheck, ReadingError
 from .realtime import RealTimeSlots, StopSignals, Terminated
-from ..arm import truncate_self_collisions
+from ..robot.arm import truncate_self_collisions
 from ..errors import ReuseError
 
 __all__ = ["ArmDriver", "BusError", "HardwareError", "JointLog", "PortFailure", "ReadingError", "ServoError",
@@ -126,7 +126,7 @@ class ArmDriver:
             if model != expected[j]:
                 name = ct.MODELS[expected[j]].name
                 raise HardwareError(f"servo {servo_id} (joint {j + 1}) reports model number {model}, expected "
-                                    f"{expected[j]} ({name}) per the robot description (reuse/robot.py)")
+                                    f"{expected[j]} ({name}) per the robot description (reuse/robot/description.py)")
             self.models.append(model)
 
     def configure(self) -> None:

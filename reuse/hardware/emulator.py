@@ -7,7 +7,7 @@ and the error bits. `BusEmulator` serves a `ServoBus` on a pty from a thread, so
 dynamixel-sdk opens its slave end like a USB2Dynamixel (`/dev/pts/N`).
 
 Each servo (control table, firmware semantics, first-order motion model in wall-clock time) is
-reuse.hardware.emulated_servo.Servo; the default arm is the robot description's (reuse/robot.py).
+reuse.hardware.emulated_servo.Servo; the default arm is the robot description's (reuse/robot/description.py).
 
 Faults are armed per servo and fire after a given number of instruction packets addressed to
 that servo: reply faults (drop, corrupt checksum, truncate, leading noise bytes; garble = the
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 from . import control_table as ct
 from .emulated_servo import Servo
-from .. import robot
+from ..robot import description as robot
 from ..errors import ReuseError
 
 HEADER = b"\xff\xff"

@@ -6,7 +6,7 @@ marker path, resampled to the scene grid, pushes the virtual object in the task'
 scene -> effect. Every interaction is journalled before execute returns; a command already in
 the journal (a resumed run) is answered from it without moving the arm.
 
-Same attributes as reuse.environment.SimEnvironment, with backend = "hardware" and
+Same attributes as reuse.sim.environment.SimEnvironment, with backend = "hardware" and
 records_marker_paths = True: Outcome.recording is always filled (measured joints, captured
 marker path and the object's path, on the scene grid).
 """
@@ -25,10 +25,10 @@ from .config import HardwareConfig, load_config
 from .driver import ArmDriver
 from .journal import InteractionJournal
 from .motive import check_frames, read_motive_csv
-from .. import arm, dmp
-from ..environment import Outcome, Recording
-from ..scene import run_marker_path
-from ..task import Task
+from ..robot import arm, dmp
+from ..sim.environment import Outcome, Recording
+from ..sim.scene import run_marker_path
+from ..sim.task import Task
 
 
 class _FkSource:

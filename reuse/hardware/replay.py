@@ -15,8 +15,8 @@ import numpy as np
 from ..errors import RunFileError
 from ..runfiles import Step, make_metadata, read_run, read_steps, write_run
 from ..salience import salient
-from ..scene import run_marker_path
-from ..task import Task
+from ..sim.scene import run_marker_path
+from ..sim.task import Task
 
 
 def replay_steps(steps: list[Step], task: Task, prefilter: bool = True, source: str = "run") -> list[Step]:

@@ -13,7 +13,7 @@ import pandas as pd
 
 from ..runfiles import read_evaluation, read_run
 from ..salience import salient as is_salient
-from ..workflow.pairs import pair_name, pair_title  # noqa: F401  (the plots' names for pairs)
+from ..pairs import pair_name, pair_title  # noqa: F401  (the plots' names for pairs)
 
 
 def evaluation_frame(entries) -> pd.DataFrame:

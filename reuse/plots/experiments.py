@@ -293,8 +293,8 @@ def reach_overlap(source_run, target_tasks: dict) -> dict:
     """For each target task (name -> Task): how many of the source run's salient commands bring the
     marker within reach of its object (the scene's exact prefilter), the measure of how
     dissimilar a pair is. Each command's marker path is computed once for every target."""
-    from ..environment import marker_path
-    from ..scene import scene_for
+    from ..sim.environment import marker_path
+    from ..sim.scene import scene_for
 
     c = read_run(source_run).columns
     commands = c["commands"][salient(c["effects"][:, 2])]

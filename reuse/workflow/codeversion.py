@@ -22,17 +22,17 @@ from ..errors import ReuseError
 # Left out: the other subcommand modules, which only register their own subparsers, and the
 # modules the subcommand imports for other stages' defaults; where a default of this stage
 # comes from another module, that module is listed (TRANSFER's grid from ExplorationParams).
-_STAGES = ["reuse.exploration.stages"]
+_STAGES = ["reuse.stages.functions"]
 _ENTRY = ["reuse.__main__", "reuse._exit", "reuse.cli"]
 _LEARNING_CLI = _STAGES + _ENTRY + ["reuse.cli.learning", "reuse.cli.guards"]
 STAGE_MODULES = {
-    "explore": {"closure": ["reuse.exploration.runner", "reuse.environment"], "files": _LEARNING_CLI},
+    "explore": {"closure": ["reuse.stages.runner", "reuse.sim.environment"], "files": _LEARNING_CLI},
     "transfer": {"closure": ["reuse.exploration.transfer", "reuse.runfiles"],
                  "files": _LEARNING_CLI + ["reuse.exploration.explore"]},
-    "reuse": {"closure": ["reuse.exploration.runner", "reuse.exploration.reuse", "reuse.environment"],
+    "reuse": {"closure": ["reuse.stages.runner", "reuse.exploration.reuse", "reuse.sim.environment"],
               "files": _LEARNING_CLI},
     "evaluate": {"closure": ["reuse.evaluation", "reuse.runfiles"], "files": _LEARNING_CLI},
-    "episode": {"closure": ["reuse.environment", "reuse.trajectory", "reuse.dmp"],
+    "episode": {"closure": ["reuse.sim.environment", "reuse.trajectory", "reuse.robot.dmp"],
                 "files": _ENTRY + ["reuse.cli.episode"]},
     # the plot adapters too: Snakemake's code trigger sees a script's path, not its text
     "plots": {"closure": ["reuse.plots", "reuse.provenance", "reuse.trajectory"], "files": [],

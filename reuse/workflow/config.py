@@ -16,9 +16,9 @@ import jsonschema
 import yaml
 
 from ..errors import ConfigError
-from ..task import DEFAULT_TASKS_FILE, Task, load_tasks
+from ..sim.task import DEFAULT_TASKS_FILE, Task, load_tasks
 from . import safepaths
-from .pairs import Pair
+from ..pairs import Pair
 
 REPO = Path(__file__).resolve().parents[2]
 SCHEMA_FILE = REPO / "workflow" / "schemas" / "config.schema.yaml"

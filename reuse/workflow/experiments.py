@@ -16,7 +16,7 @@ file; every other run lives under the experiment's folder:
 from __future__ import annotations
 
 from ..errors import ConfigError
-from .pairs import Pair
+from ..pairs import Pair
 from .params import abandon_args, canonical_hash, learner_args
 
 EXPERIMENTS = ("learners", "abandon")

@@ -10,7 +10,7 @@ from pathlib import Path
 from . import config as wfconfig
 from .codeversion import FIGURE_STAGES, stage_hashes
 from .layout import Layout
-from .pairs import Pair
+from ..pairs import Pair
 
 STYLE_KEYS = ("style", "context", "palette", "font_scale", "dpi")
 FIGURE_KIND = {"fig4": "fig4", "fig7": "fig7"}  # every other figure draws curves

@@ -7,7 +7,7 @@ from __future__ import annotations
 import pandas as pd
 from snakemake.utils import Paramspace
 
-from .pairs import Pair
+from ..pairs import Pair
 from .params import Experiment, canonical_hash
 
 SWEPT = ("p_transfer", "k_boot", "grid")

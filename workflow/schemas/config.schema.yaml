@@ -99,7 +99,7 @@ properties:
     description: >
       Tasks by name. A task named as in config/tasks.yaml starts from that definition and the keys
       given here override it (physics key by key); any other task gives at least shape, size_mm
-      and position_mm. Defaults are reuse.task.Task's, plus the workflow's backend keys.
+      and position_mm. Defaults are reuse.sim.task.Task's, plus the workflow's backend keys.
     propertyNames: {$ref: "#/$defs/task_name"}
     additionalProperties:
       type: object

@@ -10,7 +10,7 @@ from reuse.plots.experiments import (ABANDONING, NO_REUSE, REUSE, abandon_claims
                                      abandon_markdown, curves, reach_overlap, reuse_record)
 from reuse.plots.experiments_results import abandon_fragment  # noqa: E402
 from reuse.plots.workflow import save_with_provenance, write_json, write_provenance, write_text  # noqa: E402
-from reuse.task import Task  # noqa: E402
+from reuse.sim.task import Task  # noqa: E402
 
 sm = snakemake  # noqa: F821
 params = dict(sm.params.items())

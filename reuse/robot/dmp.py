@@ -3,7 +3,7 @@
 One 1-D DMP per joint (Kulvicius 2012 "joining" variant as in DmpBbo), start = goal = 0.
 The spring-damper is linear and time invariant, so the explicit Euler recursion is an IIR
 filter driven by the forcing term, run for all joints at once (the arithmetic of
-scipy.signal.lfilter, its own compiled routine: reuse._iir_kernel).
+scipy.signal.lfilter, its own compiled routine: reuse.robot._iir_kernel).
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from .errors import CommandError
-from .robot import JOINT_RANGES_DEG, N_JOINTS  # the one robot description
+from ..errors import CommandError
+from .description import JOINT_RANGES_DEG, N_JOINTS  # the one robot description
 
 N_BASIS = 2
 MOTOR_DIM = N_JOINTS * 2 * N_BASIS + N_BASIS  # 26

@@ -11,7 +11,7 @@ its angle range and its place in the kinematic chain (docs/method.md sections 2,
 - servo model and ID on the Dynamixel bus. Each model's control table (addresses, units,
   factory values) is reuse/hardware/control_table.py, under the same model name.
 
-Everything else (reuse.arm's DH table and signs, reuse.dmp's ranges, the hardware config's IDs
+Everything else (reuse.robot.arm's DH table and signs, reuse.robot.dmp's ranges, the hardware config's IDs
 and models, the emulator's default arm) is derived from JOINTS.
 """
 

@@ -1,9 +1,9 @@
-"""The first-collision search of reuse/_collision_kernel.py in numba: the kernel a process
+"""The first-collision search of reuse/robot/_collision_kernel.py in numba: the kernel a process
 uses where no C compiler builds that one (the same arithmetic, operation for operation, tested
 bit for bit against it)."""
 
 import numpy as np
-from ._extensions import numba_njit
+from .._extensions import numba_njit
 
 njit = numba_njit()  # numba, started without scipy.linalg's __init__
 

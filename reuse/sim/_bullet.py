@@ -24,7 +24,7 @@ pb = _quiet_import()
 
 def physics_client() -> int:
     """A DIRECT client without pybullet's CPU renderer (no part in the physics, tested): the
-    renderer meshes every body created, and episodes create two. reuse.render draws in a
+    renderer meshes every body created, and episodes create two. reuse.sim.render draws in a
     client of its own."""
     client = pb.connect(pb.DIRECT)
     plugin = pb.loadPlugin("tinyRendererPlugin", physicsClientId=client)  # the built-in one's id

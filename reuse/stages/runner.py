@@ -19,8 +19,8 @@ import numpy as np
 from ..errors import RunFileError
 from ..journal import Journal, check_header, journal_path, read_journal
 from ..runfiles import make_metadata, sha256_file, write_run
-from .explore import ExplorationParams, Explorer
-from .step import Step
+from ..exploration.explore import ExplorationParams, Explorer
+from ..exploration.step import Step
 
 log = logging.getLogger(__name__)
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, RunFileError
-from .explore import ExplorationParams
+from ..exploration.explore import ExplorationParams
 
 log = logging.getLogger(__name__)
 
@@ -31,7 +31,7 @@ def make_environment(task, backend: str = "sim", *, out=None, hardware_config="c
                                        journal_dir=str(out.with_name(out.name + ".hardware")), resume=resume)
     if port is not None:
         raise ConfigError("--port is only used with --backend hardware")
-    from ..environment import SimEnvironment
+    from ..sim.environment import SimEnvironment
 
     return SimEnvironment(task)
 
@@ -48,7 +48,7 @@ def load_reuse_bins(path, motor_bounds, expect_source_seed: int | None = None):
     from the source run of that seed)."""
     from ..provenance import check_seed
     from ..runfiles import motor_columns, read_bins
-    from .reuse import ReuseBins
+    from ..exploration.reuse import ReuseBins
 
     b = read_bins(path, motor_dim=motor_bounds.shape[0])
     check_seed(path, b.meta, expect_source_seed)
@@ -73,7 +73,7 @@ def reuse_to_file(env, params: ExplorationParams, seed: int, bins_path, out, *, 
 
 
 def _sensory_bounds(path, task: dict) -> np.ndarray:
-    from ..task import Task
+    from ..sim.task import Task
 
     try:
         return np.asarray(Task.from_dict(task, source=f"{path}: metadata 'task'").sensory_bounds, float)
@@ -87,7 +87,7 @@ def transfer_to_file(source, out, grid_cells: int = ExplorationParams.grid_cells
     """TRANSFER: the source run's commands binned by effect cell, written to the bins file ``out``."""
     from ..provenance import check_seed
     from ..runfiles import make_metadata, read_run, write_bins
-    from .transfer import transfer_bins
+    from ..exploration.transfer import transfer_bins
 
     run = read_run(source)
     check_seed(source, run.meta, expect_seed)
@@ -128,7 +128,7 @@ def evaluate_to_file(task, run_path, out, *, n_goals: int, test_seed: int | None
         if run.meta["backend"] != "sim":
             raise RunFileError(f"{run_path}: metadata field 'backend' is {run.meta['backend']!r}, expected "
                                f"'sim' for --reexecute (only the simulation can run a command again)")
-        from ..environment import SimEnvironment
+        from ..sim.environment import SimEnvironment
 
         errors = ev.reexecute_errors(SimEnvironment(task), run.columns["commands"], goals, result["rows"])
     meta = make_metadata("evaluation", "evaluation", task=task.to_dict(),

@@ -1,5 +1,5 @@
 """The stem arm as a pybullet multibody, built from the same DH table and link boxes as
-`reuse.arm` (one robot description, used for cross-checks and rendering; the push scene
+`reuse.robot.arm` (one robot description, used for cross-checks and rendering; the push scene
 itself only holds the marker)."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from ._bullet import pb
 
-from . import arm
+from ..robot import arm
 
 MM = 1e-3
 TIP_LINK = 6

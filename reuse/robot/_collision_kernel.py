@@ -1,5 +1,5 @@
 """Compiled first-collision search over a trajectory: the same chain and separating axis test
-as reuse.arm.self_collisions, pose by pose, stopping at the first hit. Episodes run thousands
+as reuse.robot.arm.self_collisions, pose by pose, stopping at the first hit. Episodes run thousands
 of times, and the NumPy version spends most of its time on small-array overhead.
 
 The kernel is a few lines of C, built once with the system's C compiler into the package's
@@ -7,7 +7,7 @@ __pycache__ (named by a hash of the source and the flags) and called through cty
 process loads it in about a millisecond, where starting numba for it took about 0.5 CPU-s.
 The flags keep IEEE arithmetic as written (no fused multiply-add, no reordering), so it
 computes what numba's version computes; where no compiler works, that version
-(reuse/_collision_numba.py) runs instead. Both are tested against each other bit for bit.
+(reuse/robot/_collision_numba.py) runs instead. Both are tested against each other bit for bit.
 """
 
 from __future__ import annotations

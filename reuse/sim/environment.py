@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import arm, dmp
-from .profiling import timed_function
+from ..robot import arm, dmp
+from ..profiling import timed_function
 from .scene import scene_for
 from .task import Task
 

@@ -1,4 +1,4 @@
-"""One episode of the interaction scene (reuse/scene.py): what the contact loop knows of the
+"""One episode of the interaction scene (reuse/sim/scene.py): what the contact loop knows of the
 marker path and the object, the rest rule that puts the object to sleep, and the early stop
 (the next step from which physics must run)."""
 

@@ -5,7 +5,7 @@ CPU than the run's filtering. The results are lfilter's bit for bit (tested)."""
 
 import numpy as np
 
-from ._extensions import load
+from .._extensions import load
 
 _linear_filter = load("scipy.signal._sigtools")._linear_filter
 

@@ -11,9 +11,9 @@ import math
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
-DEFAULT_TASKS_FILE = Path(__file__).resolve().parent.parent / "config" / "tasks.yaml"
+DEFAULT_TASKS_FILE = Path(__file__).resolve().parents[2] / "config" / "tasks.yaml"
 TASKS_FILE_MAX_BYTES = 2**20
 SHAPES = ("cube", "ball")
 
@@ -159,7 +159,7 @@ def load_tasks(path: str | Path | None = None) -> dict[str, Task]:
     """All tasks of a tasks file (default `config/tasks.yaml`), validated."""
     import yaml  # here: the workflow's stage processes get their task as JSON and never load YAML
 
-    from .safefile import read_text
+    from ..safefile import read_text
 
     path = Path(path) if path is not None else DEFAULT_TASKS_FILE
     text = read_text(path, TASKS_FILE_MAX_BYTES, "tasks file", ConfigError)  # never a FIFO, never without end
@@ -197,8 +197,8 @@ def _check_reachable(task: Task, where: str) -> None:
     command would be salient), or can never reach (none would)."""
     import numpy as np
 
-    from .arm import forward_kinematics
-    from .robot import DH_ROWS
+    from ..robot.arm import forward_kinematics
+    from ..robot.description import DH_ROWS
 
     marker = task.marker_diameter_mm / 2.0
     half = task.size_mm / 2.0

@@ -1,6 +1,6 @@
 """The 6-joint "stem" arm: DH forward kinematics and box self-collision (docs/method.md section 3).
 
-The DH table, joint signs and servo models are reuse/robot.py's. Everything is vectorised over
+The DH table, joint signs and servo models are reuse/robot/description.py's. Everything is vectorised over
 samples. Each DH row (d, theta, r, alpha) is composed as TransZ(d) RotZ(theta) TransX(r)
 RotX(alpha). The link geometry is one box per non-zero d or r segment of a row; the box moves
 with that row's joint.
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .robot import DH_ROWS, JOINT_SIGNS, LINK_WIDTH_MM, SERVO_MODELS  # the one robot description
+from .description import DH_ROWS, JOINT_SIGNS, LINK_WIDTH_MM, SERVO_MODELS  # the one robot description
 
 
 def model_angles(q_deg: np.ndarray) -> np.ndarray:

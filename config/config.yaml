@@ -5,7 +5,7 @@
 # Every output and log goes under this folder (one per config file, side by side).
 output_dir: data
 # Interactions per run (the budget n of docs/method.md section 1).
-n: 1000
+interactions: 1000
 # Repetitions of every exploration and every reuse run.
 repetitions: 10
 # Repetition r explores with seed `seeds.explore + r` and reuses with seed `seeds.reuse + r`.

@@ -4,7 +4,7 @@
 # config.yaml, with its own output folder:
 #   snakemake -j2 all --configfile config/hardware-analogue.yaml
 output_dir: data/hardware-analogue
-n: 700
+interactions: 700
 repetitions: 10
 tasks:
   cube45: {}

@@ -1,7 +1,8 @@
 # Tiny overrides of the hardware-analogue config for tests and quick looks:
 #   snakemake -j2 all --configfile config/hardware-analogue.yaml config/tiny-hardware-analogue.yaml
 # (config/tiny.yaml cannot be stacked on it: its pairs name the 25 mm tasks.)
-n: 60
+output_dir: data/tiny-hardware-analogue  # not the full run's folder
+interactions: 60
 repetitions: 2
 explore:
   k_boot: 20

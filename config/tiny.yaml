@@ -1,6 +1,8 @@
 # Tiny overrides for tests and quick looks: `snakemake -j2 --configfile config/tiny.yaml`.
 # Snakemake merges this file over config/config.yaml (mappings key by key, lists replaced).
-n: 60
+# Its own output folder, so that a tiny run never overwrites the default config's files.
+output_dir: data/tiny
+interactions: 60
 repetitions: 2
 explore:
   k_boot: 20

@@ -15,7 +15,7 @@ from scipy import stats
 from reuse.sim.task import load_tasks
 from tests.workflow_support import REPO, SNAKEFILE
 
-OUT = Path("data/hardware-analogue")  # its output_dir
+OUT = Path("data/tiny-hardware-analogue")  # its output_dir
 CONFIGS = ["config/hardware-analogue.yaml", "config/tiny-hardware-analogue.yaml", "config/override0.yaml"]
 # the two cross pairs are enough for every claim; the self pairs only add runs
 CROSS = {"pairs": [{"source": "cube45", "target": "ball45"}, {"source": "ball45", "target": "cube45"}]}
@@ -26,7 +26,7 @@ def test_hardware_analogue_config():
     cfg = yaml.safe_load((REPO / "config/hardware-analogue.yaml").read_text())
     assert cfg["tasks"] == {"cube45": {}, "ball45": {}}  # config/tasks.yaml's definitions
     assert {load_tasks()[t].size_mm for t in cfg["tasks"]} == {45.0}
-    assert cfg["output_dir"] != "data" and cfg["n"] == 700 and cfg["repetitions"] == 10
+    assert cfg["output_dir"] != "data" and cfg["interactions"] == 700 and cfg["repetitions"] == 10
     assert {(p["source"], p["target"]) for p in cfg["pairs"]} == {
         ("cube45", "ball45"), ("ball45", "cube45"), ("cube45", "cube45"), ("ball45", "ball45")}
 

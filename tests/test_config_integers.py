@@ -65,7 +65,7 @@ def _override(path, value) -> dict:
 
 def test_the_schema_has_the_integer_keys_we_expect():
     keys = {".".join(map(str, k)) for k in KEYS}
-    assert {"n", "repetitions", "grid.cells", "tasks.ball.physics.solver_iterations", "plots.early_window.0",
+    assert {"interactions", "repetitions", "grid.cells", "tasks.ball.physics.solver_iterations", "plots.early_window.0",
             "sweep.k_boot.0", "learner.lwlr_k", "evaluation.test_seed", "plots.fig4.repetition"} <= keys
 
 
@@ -83,8 +83,8 @@ def test_every_integer_key_refuses_floats_and_booleans(tmp_path, path, bad):
 
 
 def test_a_float_from_the_command_line_is_refused_too():
-    with pytest.raises(ConfigError, match=r"^--config: key 'n': 60.0 is not of type 'integer'$"):
-        wfconfig.load(BASE, {"n": 60.0})
+    with pytest.raises(ConfigError, match=r"^--config: key 'interactions': 60.0 is not of type 'integer'$"):
+        wfconfig.load(BASE, {"interactions": 60.0})
 
 
 TASK = {"name": "ball", "shape": "ball", "size_mm": 25.0, "position_mm": [245.0, 0.0]}

@@ -23,11 +23,11 @@ BAD = [
     ({"reuse": {"p_transfer": -0.1}}, "reuse.p_transfer", "less than the minimum of 0"),
     ({"pairs": [{"source": "cube", "target": "sphere"}]}, "pairs.0.target", "unknown task 'sphere'"),
     ({"explore": {"kboot": 3}}, "explore.kboot", "unknown key"),
-    ({"explore": {"k_boot": 2000}}, "explore.k_boot", "exceeds n = 60"),
+    ({"explore": {"k_boot": 2000}}, "explore.k_boot", "exceeds interactions = 60"),
     ({"tasks": {"ball": {"size_mm": 500}}}, "tasks.ball.size_mm", "greater than the maximum of 200"),
     ({"tasks": {"ball": {"shape": "cone"}}}, "tasks.ball.shape", "is not one of"),
     ({"tasks": {"ball": {"backend": "hardware"}}}, "tasks.ball.runs_dir", "needs a folder of recorded run files"),
-    ({"sweep": {"k_boot": [10, 1000]}}, "sweep.k_boot.1", "exceeds n = 60"),
+    ({"sweep": {"k_boot": [10, 1000]}}, "sweep.k_boot.1", "exceeds interactions = 60"),
     ({"plots": {"style": "fancy"}}, "plots.style", "is not one of"),
     ({"plots": {"fig7": {"source": "ball", "target": "cube2", "repetition": 0}}}, "plots.fig7",
      "not in pairs"),
@@ -62,13 +62,13 @@ def test_nan_and_infinity_are_refused(tmp_path):
 def test_duplicate_key_names_both_lines(tmp_path):
     with pytest.raises(ConfigError, match=r"extra\.yaml:3: key 'p_goal' given twice \(first on line 2\)"):
         _load(tmp_path, "explore:\n  p_goal: 0.5\n  p_goal: 0.7\n")
-    with pytest.raises(ConfigError, match=r"extra\.yaml:2: key 'n' given twice"):
-        _load(tmp_path, "n: 60\nn: 70\n")
+    with pytest.raises(ConfigError, match=r"extra\.yaml:2: key 'interactions' given twice"):
+        _load(tmp_path, "interactions: 60\ninteractions: 70\n")
 
 
 def test_yaml_syntax_error_and_missing_file_are_one_line(tmp_path):
     with pytest.raises(ConfigError, match=r"extra\.yaml:3: not valid YAML: .*flow sequence on line 2"):
-        _load(tmp_path, "n: 60\nexplore: {p_goal: [0.5\n")
+        _load(tmp_path, "interactions: 60\nexplore: {p_goal: [0.5\n")
     with pytest.raises(ConfigError, match=r"missing\.yaml: config file not found"):
         wfconfig.load(BASE + [tmp_path / "missing.yaml"])
     with pytest.raises(ConfigError, match=r"extra\.yaml:1: expected a mapping"):
@@ -87,7 +87,7 @@ def test_a_later_file_and_config_overrides_name_themselves(tmp_path):
     # tiny.yaml replaces the pairs list: an error in the new list points at tiny.yaml
     cfg, sources = wfconfig.load(BASE)
     assert "tiny.yaml:" in sources.where("pairs.2.target")
-    assert cfg["n"] == 60 and cfg["output_dir"] == "data"
+    assert cfg["interactions"] == 60 and cfg["output_dir"] == "data/tiny"
 
 
 def test_snakemake_stops_with_the_one_line_before_any_job(tmp_path):
@@ -182,7 +182,7 @@ def test_schema_defaults_are_the_exploration_params():
              "grid": lambda k: {"cells": "grid_cells", "saliency_cells": "saliency_cells"}[k]}
     defaults = {f.name: f.default for f in dataclasses.fields(ExplorationParams)}
     seen = {"n"}
-    assert props["n"]["default"] == defaults["n"]
+    assert props["interactions"]["default"] == defaults["n"]
     for section, name_of in field.items():
         for key, sub in props[section]["properties"].items():
             if (section, key) == ("reuse", "abandon"):  # reuse.abandon.enabled/window/... -> abandon, abandon_window

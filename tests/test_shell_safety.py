@@ -185,7 +185,7 @@ def test_recorded_folder_with_glob_characters_is_read_as_named(tmp_path):
 
 HOSTILE_OUT = "README.md d;touch INJECTED;x $(touch INJECTED) `touch INJECTED` 'q\" "
 HOSTILE_RUNS = "rec $(touch INJECTED);touch INJECTED `touch INJECTED` 'q\""
-SMALL = {"n": 8, "explore": {"k_boot": 2}, "sweep": {"k_boot": [2], "pairs": [{"source": "ball", "target": "cube2"}]},
+SMALL = {"interactions": 8, "explore": {"k_boot": 2}, "sweep": {"k_boot": [2], "pairs": [{"source": "ball", "target": "cube2"}]},
          "plots": {"early_window": [2, 8], "late_window": [4, 8], "end_window": 2, "effects_window": 4},
          # the experiments run their own explorations, so they name sim tasks (cube is recorded here)
          "learners": {"pairs": [{"source": "ball", "target": "cube2"}]},

@@ -132,6 +132,8 @@ class Sources:
     def add_overrides(self, values: dict, prefix: str = "") -> None:
         for key, value in values.items():
             path = f"{prefix}{key}"
+            if not isinstance(value, dict):  # a replaced value: its parts come from --config too
+                self._at = {k: v for k, v in self._at.items() if not k.startswith(path + ".")}
             self._at[path] = "--config"
             if isinstance(value, dict):
                 self.add_overrides(value, path + ".")
@@ -144,14 +146,27 @@ class Sources:
         return None
 
 
+# Top-level keys that were renamed: an old config is refused with the new name, never guessed.
+RENAMED = {"n": "interactions"}
+
+
+def _renamed(data: dict, lines: dict, where: str) -> None:
+    for old, new in RENAMED.items():
+        if old in data:
+            at = lines.get(old, (where, False))[0] if lines else where
+            raise ConfigError(f"{at}: key '{old}' is now '{new}'")
+
+
 def load(files, overrides: dict | None = None) -> tuple[dict, Sources]:
     """Merge config files in order, then `--config` values; validate with defaults filled in."""
     cfg, sources = {}, Sources()
     for f in files:
         data, lines = load_file(f)
+        _renamed(data, lines, _display(f))
         cfg = merge(cfg, data)
         sources.add(lines)
     if overrides:
+        _renamed(overrides, {}, "--config")
         overrides = typed_overrides(overrides)
         cfg = merge(cfg, overrides)
         sources.add_overrides(overrides)
@@ -191,6 +206,8 @@ def typed_overrides(values, path=(), root: dict | None = None):
         sub = _subschema(root, path)
         types = sub.get("type", []) if sub is not None else ["string"]
         types = [types] if isinstance(types, str) else types
+        if "null" in types and values in ("null", "Null", "NULL", "~"):
+            return None  # YAML's null, also where a string would do (`runs_dir: null`)
         if "string" not in types and not any(isinstance(e, str) for e in sub.get("enum", [])):
             try:
                 return yaml.safe_load(values)
@@ -283,12 +300,12 @@ def _known_task(name, tasks, key, sources) -> None:
 
 def check_semantics(cfg: dict, sources: Sources | None = None) -> None:
     """What the schema cannot say: cross references, budgets, recorded runs on disk."""
-    tasks, n, reps = cfg["tasks"], cfg["n"], cfg["repetitions"]
+    tasks, n, reps = cfg["tasks"], cfg["interactions"], cfg["repetitions"]
     problem = safepaths.output_dir_problem(cfg["output_dir"], REPO)
     if problem:
         raise error("output_dir", problem, sources)
     if cfg["explore"]["k_boot"] > n:
-        raise error("explore.k_boot", f"{cfg['explore']['k_boot']} exceeds n = {n}", sources)
+        raise error("explore.k_boot", f"{cfg['explore']['k_boot']} exceeds interactions = {n}", sources)
     for name, spec in tasks.items():
         task_json(name, spec, sources)
         if spec["backend"] == "hardware":
@@ -309,10 +326,10 @@ def check_semantics(cfg: dict, sources: Sources | None = None) -> None:
     for window in ("early_window", "late_window"):
         t0, t1 = cfg["plots"][window]
         if not t0 <= t1 <= n:
-            raise error(f"plots.{window}", f"[{t0}, {t1}] must satisfy t0 <= t1 <= n = {n}", sources)
+            raise error(f"plots.{window}", f"[{t0}, {t1}] must satisfy t0 <= t1 <= interactions = {n}", sources)
     for last in ("end_window", "effects_window"):
         if cfg["plots"][last] > n:
-            raise error(f"plots.{last}", f"{cfg['plots'][last]} exceeds n = {n}", sources)
+            raise error(f"plots.{last}", f"{cfg['plots'][last]} exceeds interactions = {n}", sources)
     for fig in ("fig4", "fig6", "fig7"):
         ref = cfg["plots"][fig]
         for end in ("source", "target"):
@@ -331,7 +348,7 @@ def check_semantics(cfg: dict, sources: Sources | None = None) -> None:
                 raise error(f"sweep.pairs.{i}.{end}", "the sweep runs EXPLORE, so it needs sim tasks", sources)
     for i, k in enumerate(sweep["k_boot"]):
         if k > n:
-            raise error(f"sweep.k_boot.{i}", f"{k} exceeds n = {n}", sources)
+            raise error(f"sweep.k_boot.{i}", f"{k} exceeds interactions = {n}", sources)
 
 
 def recorded_runs(folder, key, reps, sources: Sources | None = None) -> list[str]:

@@ -74,7 +74,7 @@ class Experiment:
 
     def __init__(self, cfg: dict, repo: Path):
         self.config = cfg
-        self.n = int(cfg["n"])
+        self.n = int(cfg["interactions"])
         self.reps = int(cfg["repetitions"])
         self.tasks = cfg["tasks"]
         self.task_json = {name: wfconfig.task_json(name, spec) for name, spec in self.tasks.items()}

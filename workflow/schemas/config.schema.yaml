@@ -65,12 +65,14 @@ properties:
       (e.g. config.yaml and hardware-analogue.yaml) keep their results side by side. A folder of
       its own: not /, the checkout or a folder above it, nor inside reuse/, workflow/ or config/;
       no control character or brace.
-  n:
+  interactions:
     type: integer
     minimum: 1
     maximum: 100000
     default: 1000
-    description: Interactions per run, the budget n of docs/method.md section 1.
+    description: >
+      Interactions per run, the budget n of docs/method.md section 1 (the key was `n` before;
+      a config that still uses it is refused with the new name).
   repetitions:
     type: integer
     minimum: 1

@@ -5,6 +5,7 @@ import csv
 import itertools
 import json
 import os
+import shlex
 import subprocess
 import sys
 
@@ -42,7 +43,8 @@ def test_sweep_expands_into_paramspace_paths(tmp_path):
                        cwd=wd, capture_output=True, text=True)
     cmd = next(line for line in p.stdout.splitlines() if "reuse reuse" in line)
     assert "--p-transfer 0.25" in cmd and "--k-boot 100" in cmd and "--grid-cells 40" in cmd and "--seed 1001" in cmd
-    assert "--bins data/sweep/transfer/cube/k_boot~100/grid~40/rep1.parquet" in cmd
+    args = shlex.split(cmd[cmd.index("python -m reuse"):])  # paths are shell-quoted ('~' is not a safe character)
+    assert args[args.index("--bins") + 1].endswith("/sweep/transfer/cube/k_boot~100/grid~40/rep1.parquet")
 
 
 @pytest.mark.slow

@@ -23,8 +23,8 @@ from tests.workflow_support import REPO
 BASE = [REPO / "config/config.yaml", REPO / "config/tiny.yaml"]
 
 
-def _experiments(**over):
-    cfg, _ = wfconfig.load(BASE)
+def _experiments(files=BASE, **over):
+    cfg, _ = wfconfig.load(files)
     cfg = wfconfig.merge(cfg, over)
     return wfexp.Experiments(Experiment(cfg, REPO))
 
@@ -43,16 +43,16 @@ def test_runs_of_the_main_learner_are_the_main_experiments_files():
 def test_other_runs_live_under_the_experiments_folder():
     X = _experiments()
     other = next(k for k in X.kinds if k != X.main_kind)
-    assert X.explore("learners", other, "cube", 0) == f"data/learners/{other}/explore/cube/rep0.parquet"
-    assert X.reuse("learners", other, PLAIN_MODE, "cube-ball", 2) == f"data/learners/{other}/reuse/cube-ball/rep2.parquet"
+    assert X.explore("learners", other, "cube", 0) == f"data/tiny/learners/{other}/explore/cube/rep0.parquet"
+    assert X.reuse("learners", other, PLAIN_MODE, "cube-ball", 2) == f"data/tiny/learners/{other}/reuse/cube-ball/rep2.parquet"
     main = X.main_kind
     assert X.reuse("abandon", main, ABANDON_MODE, "cube-ball", 0) == \
-        f"data/abandon/{main}/reuse-abandoning/cube-ball/rep0.parquet"
+        f"data/tiny/abandon/{main}/reuse-abandoning/cube-ball/rep0.parquet"
     assert X.evaluate("abandon", main, ABANDON_MODE, "cube-ball", 0) == \
-        f"data/abandon/{main}/evaluate/reuse-abandoning/cube-ball/rep0.parquet"
+        f"data/tiny/abandon/{main}/evaluate/reuse-abandoning/cube-ball/rep0.parquet"
     # cube -> cube is not a pair of the tiny config, so even the main learner's run is the experiment's
     assert "cube-cube" not in X.E.pair
-    assert X.reuse("learners", main, PLAIN_MODE, "cube-cube", 0) == f"data/learners/{main}/reuse/cube-cube/rep0.parquet"
+    assert X.reuse("learners", main, PLAIN_MODE, "cube-cube", 0) == f"data/tiny/learners/{main}/reuse/cube-cube/rep0.parquet"
 
 
 def test_an_evaluation_reads_its_run_in_its_target_task():
@@ -67,7 +67,7 @@ def test_main_abandon_setting_decides_which_mode_is_shared():
     X = _experiments(reuse={"abandon": {"enabled": True}})
     main = X.main_kind
     assert X.reuse("abandon", main, ABANDON_MODE, "cube-ball", 0) == X.E.layout.reuse("cube-ball", 0)
-    assert X.reuse("abandon", main, PLAIN_MODE, "cube-ball", 0) == f"data/abandon/{main}/reuse/cube-ball/rep0.parquet"
+    assert X.reuse("abandon", main, PLAIN_MODE, "cube-ball", 0) == f"data/tiny/abandon/{main}/reuse/cube-ball/rep0.parquet"
 
 
 def test_flags_per_learner_and_mode():
@@ -86,14 +86,14 @@ def test_inputs_and_labels_align():
         assert path == X.evaluate("learners", kind, PLAIN_MODE, f"{source}-{target}", rep)
     ab = X.abandon_inputs()
     assert len(ab["abandoning"]) == len(ab["runs_abandoning"]) == len(ab["sources"]) == len(X.abandon_labels()["reuse"])
-    assert set(X.targets("abandon")) >= {"data/plots/abandon.png", "data/plots/abandon_claims.json",
-                                         "data/plots/abandon_results.md"}
+    assert set(X.targets("abandon")) >= {"data/tiny/plots/abandon.png", "data/tiny/plots/abandon_claims.json",
+                                         "data/tiny/plots/abandon_results.md"}
 
 
 def test_results_page_sections_are_the_fragments_the_rules_write():
     from reuse.cli.results import SECTIONS, fragment_of
 
-    X = _experiments()
+    X = _experiments(files=[REPO / "config/config.yaml"])  # the sections are the default config's
     sections = {name: (files, fragment) for name, files, fragment in SECTIONS}
     for exp in wfexp.EXPERIMENTS:
         files, fragment = sections[exp]

@@ -22,30 +22,30 @@ FIGURES = ("fig4_reused_command", "fig5_error", "fig6_robustness", "fig7_end_pos
 
 
 def explore(*tasks):
-    return {f"explore:data/explore/{t}/rep{r}.parquet" for t in tasks for r in REPS}
+    return {f"explore:data/tiny/explore/{t}/rep{r}.parquet" for t in tasks for r in REPS}
 
 
 def transfer(*tasks):
-    return {f"transfer_bins:data/transfer/{t}/rep{r}.parquet" for t in tasks for r in REPS}
+    return {f"transfer_bins:data/tiny/transfer/{t}/rep{r}.parquet" for t in tasks for r in REPS}
 
 
 def reuse(*pairs):
-    return {f"reuse_babbling:data/reuse/{p}/rep{r}.parquet" for p in pairs for r in REPS}
+    return {f"reuse_babbling:data/tiny/reuse/{p}/rep{r}.parquet" for p in pairs for r in REPS}
 
 
 def eval_explore(*tasks):
-    return {f"evaluate_explore:data/evaluate/explore/{t}/rep{r}.parquet" for t in tasks for r in REPS}
+    return {f"evaluate_explore:data/tiny/evaluate/explore/{t}/rep{r}.parquet" for t in tasks for r in REPS}
 
 
 def eval_reuse(*pairs):
-    return {f"evaluate_reuse:data/evaluate/reuse/{p}/rep{r}.parquet" for p in pairs for r in REPS}
+    return {f"evaluate_reuse:data/tiny/evaluate/reuse/{p}/rep{r}.parquet" for p in pairs for r in REPS}
 
 
-FIG4_CHAIN = {"fig4_command:data/plots/fig4/command.json", "fig4_episode:data/plots/fig4/trajectory.parquet",
-              "fig4:data/plots/fig4_reused_command.png"}
-FIG = {"fig5": "fig5:data/plots/fig5_error.png", "fig6": "fig6:data/plots/fig6_robustness.png",
-       "fig7": "fig7:data/plots/fig7_end_positions.png", "coverage": "coverage:data/plots/coverage.png",
-       "claims": "claims:data/plots/claims.md", "results": "results:data/plots/results.md"}
+FIG4_CHAIN = {"fig4_command:data/tiny/plots/fig4/command.json", "fig4_episode:data/tiny/plots/fig4/trajectory.parquet",
+              "fig4:data/tiny/plots/fig4_reused_command.png"}
+FIG = {"fig5": "fig5:data/tiny/plots/fig5_error.png", "fig6": "fig6:data/tiny/plots/fig6_robustness.png",
+       "fig7": "fig7:data/tiny/plots/fig7_end_positions.png", "coverage": "coverage:data/tiny/plots/coverage.png",
+       "claims": "claims:data/tiny/plots/claims.md", "results": "results:data/tiny/plots/results.md"}
 ALL_PLOTS = FIG4_CHAIN | set(FIG.values())
 EVERYTHING = (explore(*TASKS) | transfer("cube", "ball") | reuse(*PAIRS) | eval_explore(*TASKS)
               | eval_reuse(*PAIRS) | ALL_PLOTS)
@@ -67,24 +67,24 @@ def _with(wd, name, override):
 
 def test_all_figures_png_svg_and_sidecar(tiny):
     for name in FIGURES:
-        png, svg = tiny / f"data/plots/{name}.png", tiny / f"data/plots/{name}.svg"
+        png, svg = tiny / f"data/tiny/plots/{name}.png", tiny / f"data/tiny/plots/{name}.svg"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert b"<svg" in svg.read_bytes()[:2000]
-        side = json.loads((tiny / f"data/plots/{name}.provenance.json").read_text())
+        side = json.loads((tiny / f"data/tiny/plots/{name}.provenance.json").read_text())
         assert side["inputs"] and side["config_hash"] and side["pipeline_hash"]
     # Fig. 4 executes the reused command again: a deterministic scene gives the recorded effect
-    command = json.loads((tiny / "data/plots/fig4/command.json").read_text())
-    effect = json.loads((tiny / "data/plots/fig4/effect.json").read_text())
+    command = json.loads((tiny / "data/tiny/plots/fig4/command.json").read_text())
+    effect = json.loads((tiny / "data/tiny/plots/fig4/effect.json").read_text())
     assert [effect["dx"], effect["dy"], effect["saliency"]] == command["recorded_effect"]
-    assert command["strategy"] == "reuse" and command["inputs"] == {"data/reuse/ball-cube/rep0.parquet":
-                                                                    side_sha(tiny, "data/reuse/ball-cube/rep0.parquet")}
-    claims = (tiny / "data/plots/claims.md").read_text()
+    assert command["strategy"] == "reuse" and command["inputs"] == {"data/tiny/reuse/ball-cube/rep0.parquet":
+                                                                    side_sha(tiny, "data/tiny/reuse/ball-cube/rep0.parquet")}
+    claims = (tiny / "data/tiny/plots/claims.md").read_text()
     assert "salient / total" in claims and "cube \u2192 ball" in claims
-    rows = json.loads((tiny / "data/plots/claims.json").read_text())["rows"]
+    rows = json.loads((tiny / "data/tiny/plots/claims.json").read_text())["rows"]
     assert {r["id"] for r in rows} == {f"C{i}" for i in range(1, 8)}  # every claim has its row
     assert all(f"| {r['id']} | {r['subject']} |" in claims for r in rows)
     # every run's log is kept and quiet about problems
-    assert not list(tiny.glob("data/**/*.tmp"))
+    assert not list(tiny.glob("data/tiny/**/*.tmp"))
 
 
 def side_sha(wd, path):
@@ -128,7 +128,7 @@ def test_one_object_size_reruns_only_that_tasks_jobs(tiny):
 
 def test_plot_style_reruns_plots_only(tiny):
     jobs = dry_run_jobs(tiny, extra_configs=_with(tiny, "style", {"plots": {"style": "ticks"}}))
-    assert jobs == {"fig4:data/plots/fig4_reused_command.png", FIG["fig5"], FIG["fig6"], FIG["fig7"],
+    assert jobs == {"fig4:data/tiny/plots/fig4_reused_command.png", FIG["fig5"], FIG["fig6"], FIG["fig7"],
                     FIG["coverage"]}
 
 
@@ -183,11 +183,11 @@ def test_params_are_plain_python_values(tiny):
 
 
 def test_report_has_categories_and_provenance_captions(tiny):
-    snakemake(tiny, "--report", "data/report.html")
-    html = (tiny / "data/report.html").read_text()
-    side = json.loads((tiny / "data/plots/fig5_error.provenance.json").read_text())
+    snakemake(tiny, "--report", "data/tiny/report.html")
+    html = (tiny / "data/tiny/report.html").read_text()
+    side = json.loads((tiny / "data/tiny/plots/fig5_error.provenance.json").read_text())
     for text in ("Figures", "Claims", "fig5_error.png", "fig7_end_positions.png", "Config hash",
-                 side["config_hash"], side["pipeline_hash"], "data/evaluate/reuse/cube-ball/rep0.parquet"):
+                 side["config_hash"], side["pipeline_hash"], "data/tiny/evaluate/reuse/cube-ball/rep0.parquet"):
         assert text in html, text
 
 
@@ -197,23 +197,23 @@ def _provenance(wd, figure):
 
 
 def test_reuse_provenance_on_real_figures(tiny, tmp_path):
-    proc = _provenance(tiny, "data/plots/fig5_error.png")
+    proc = _provenance(tiny, "data/tiny/plots/fig5_error.png")
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
     # evaluation -> reuse run -> bins -> source run, each with its hash
-    for line in ("data/evaluate/reuse/cube-ball/rep0.parquet  (evaluation, task ball",
-                 "data/reuse/cube-ball/rep0.parquet  (reuse, task ball, seed 1000)",
-                 "data/transfer/cube/rep0.parquet  (bins, task cube, seed 0)",
-                 "data/explore/cube/rep0.parquet  (explore, task cube, seed 0)"):
+    for line in ("data/tiny/evaluate/reuse/cube-ball/rep0.parquet  (evaluation, task ball",
+                 "data/tiny/reuse/cube-ball/rep0.parquet  (reuse, task ball, seed 1000)",
+                 "data/tiny/transfer/cube/rep0.parquet  (bins, task cube, seed 0)",
+                 "data/tiny/explore/cube/rep0.parquet  (explore, task cube, seed 0)"):
         assert line in out, line
-    side = json.loads((tiny / "data/plots/fig5_error.provenance.json").read_text())
+    side = json.loads((tiny / "data/tiny/plots/fig5_error.provenance.json").read_text())
     assert set(side["stage_hashes"]) == {"explore", "transfer", "reuse", "evaluate", "plots"}
     # a changed source run, in a copy of the tree
     copy = tmp_path / "copy"
     shutil.copytree(tiny / "data", copy / "data")
-    with open(copy / "data/explore/cube/rep1.parquet", "ab") as fh:
+    with open(copy / "data/tiny/explore/cube/rep1.parquet", "ab") as fh:
         fh.write(b"\0")
-    proc = _provenance(copy, "data/plots/fig5_error.png")
+    proc = _provenance(copy, "data/tiny/plots/fig5_error.png")
     assert proc.returncode == 1
-    assert "changed: data/explore/cube/rep1.parquet" in proc.stderr
-    assert "data/explore/cube/rep0.parquet" not in proc.stderr
+    assert "changed: data/tiny/explore/cube/rep1.parquet" in proc.stderr
+    assert "data/tiny/explore/cube/rep0.parquet" not in proc.stderr

@@ -68,17 +68,17 @@ def test_recorded_runs_feed_transfer_evaluation_and_plots(tmp_path):
                     "dissimilar": [{"source": "cube", "target": "cube2"}]},
     })
     jobs = dry_run_jobs(wd)
-    assert "explore:data/explore/cube/rep0.parquet" in jobs
-    assert not any(j.startswith("explore:data/explore/ball") for j in jobs)  # never produced
-    assert "transfer_bins:data/transfer/ball/rep0.parquet" in jobs
+    assert "explore:data/tiny/explore/cube/rep0.parquet" in jobs
+    assert not any(j.startswith("explore:data/tiny/explore/ball") for j in jobs)  # never produced
+    assert "transfer_bins:data/tiny/transfer/ball/rep0.parquet" in jobs
 
     snakemake(wd, "all")
-    bins = rf.read_bins(wd / "data/transfer/ball/rep0.parquet")
+    bins = rf.read_bins(wd / "data/tiny/transfer/ball/rep0.parquet")
     hw = "recorded/ball/session1.parquet"
     assert bins.meta["inputs"] == {hw: rf.sha256_file(wd / hw)} and bins.meta["backend"] == "hardware"
-    side = json.loads((wd / "data/plots/fig7_end_positions.provenance.json").read_text())
+    side = json.loads((wd / "data/tiny/plots/fig7_end_positions.provenance.json").read_text())
     assert side["inputs"][0]["path"] == hw and side["inputs"][0]["backend"] == "hardware"
-    check = subprocess.run([sys.executable, "-m", "reuse", "provenance", "data/plots/fig5_error.png"], cwd=wd,
+    check = subprocess.run([sys.executable, "-m", "reuse", "provenance", "data/tiny/plots/fig5_error.png"], cwd=wd,
                            capture_output=True, text=True, env=ENV)
     assert check.returncode == 0 and hw in check.stdout and "backend hardware" in check.stdout
     assert dry_run_jobs(wd) == set()

@@ -90,18 +90,18 @@ def test_stage_hash_follows_imports_not_the_cli_stage_modules(tmp_path):
 
 def test_sweep_points_and_labels(exp):
     sweep = Sweep(exp)
-    assert sweep.reuse() == "data/sweep/reuse/{pair}/p_transfer~{p_transfer}/k_boot~{k_boot}/grid~{grid}/rep{rep}.parquet"
+    assert sweep.reuse() == "data/tiny/sweep/reuse/{pair}/p_transfer~{p_transfer}/k_boot~{k_boot}/grid~{grid}/rep{rep}.parquet"
     inputs = sweep.eval_inputs()
     assert len(inputs["reuse"]) == 2 * 2 * 1 and len(inputs["explore"]) == 2 * 1
     assert sweep.reuse_labels()[0] == ["cube", "ball", 0.5, 10, 10, 0]
-    assert inputs["reuse"][0] == "data/sweep/evaluate/reuse/cube-ball/p_transfer~0.5/k_boot~10/grid~10/rep0.parquet"
+    assert inputs["reuse"][0] == "data/tiny/sweep/evaluate/reuse/cube-ball/p_transfer~0.5/k_boot~10/grid~10/rep0.parquet"
 
 
 def test_output_dir_puts_every_job_and_log_under_it(tmp_path):
     sweep = {"sweep": {"enabled": True}}
     default = dry_run_jobs(make_workdir(tmp_path / "default", sweep))
     wd = make_workdir(tmp_path / "other", {"output_dir": "data/other", **sweep})
-    assert dry_run_jobs(wd) == {j.replace(":data/", ":data/other/", 1) for j in default}
+    assert dry_run_jobs(wd) == {j.replace(":data/tiny/", ":data/other/", 1) for j in default}
     cfg, _ = wfconfig.load([wd / "config/config.yaml", wd / "config/tiny.yaml", wd / "config/override0.yaml"])
     exp = Experiment(cfg, REPO)
     assert exp.layout.log_of(exp.layout.explore("cube", 0)) == "data/other/logs/explore/cube/rep0.log"

@@ -4,7 +4,7 @@ up-to-date REUSE runs stayed missing, and the next figure redrawn failed on its 
 
 from tests.workflow_support import dry_run_jobs, parquet_content, snakemake
 
-BINS = "data/transfer/cube/rep0.parquet"
+BINS = "data/tiny/transfer/cube/rep0.parquet"
 
 
 def test_deleted_bins_file_is_rebuilt_with_what_reads_it(tiny_run, tmp_path):
@@ -16,9 +16,9 @@ def test_deleted_bins_file_is_rebuilt_with_what_reads_it(tiny_run, tmp_path):
     jobs = dry_run_jobs(wd)
     assert f"transfer_bins:{BINS}" in jobs
     # the REUSE runs that read these bins, their evaluations and the figures over them
-    assert {"reuse_babbling:data/reuse/cube-ball/rep0.parquet", "reuse_babbling:data/reuse/cube-cube2/rep0.parquet",
-            "evaluate_reuse:data/evaluate/reuse/cube-ball/rep0.parquet", "fig5:data/plots/fig5_error.png"} <= jobs
-    assert not any(j.startswith(("explore:", "transfer_bins:data/transfer/ball")) for j in jobs)
+    assert {"reuse_babbling:data/tiny/reuse/cube-ball/rep0.parquet", "reuse_babbling:data/tiny/reuse/cube-cube2/rep0.parquet",
+            "evaluate_reuse:data/tiny/evaluate/reuse/cube-ball/rep0.parquet", "fig5:data/tiny/plots/fig5_error.png"} <= jobs
+    assert not any(j.startswith(("explore:", "transfer_bins:data/tiny/transfer/ball")) for j in jobs)
 
     snakemake(wd, "-j2", "all")
     again, meta_again = parquet_content(wd / BINS)

@@ -121,12 +121,12 @@ def test_slurm_run_matches_local_run(cluster, tmp_path):
         assert ma == mb, name
         assert a[name].read_bytes() == b[name].read_bytes(), name  # nothing host or time dependent
     for name in ("claims.json", "fig4/command.json", "fig4/effect.json"):
-        ja, jb = (json.loads((d / "data/plots" / name).read_text()) for d in (local, remote))
+        ja, jb = (json.loads((d / "data/tiny/plots" / name).read_text()) for d in (local, remote))
         assert ja == jb, name
-    for side in sorted((local / "data/plots").glob("*.provenance.json")):  # lineage checkable by hash
+    for side in sorted((local / "data/tiny/plots").glob("*.provenance.json")):  # lineage checkable by hash
         assert side.read_bytes() == (remote / side.relative_to(local)).read_bytes(), side.name
     for png in ("fig4_reused_command", "fig5_error", "fig6_robustness", "fig7_end_positions", "coverage"):
-        assert (local / f"data/plots/{png}.png").read_bytes() == (remote / f"data/plots/{png}.png").read_bytes()
+        assert (local / f"data/tiny/plots/{png}.png").read_bytes() == (remote / f"data/tiny/plots/{png}.png").read_bytes()
 
 
 def _snakemake_slurm(workdir, env):

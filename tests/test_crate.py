@@ -8,18 +8,31 @@ import contextlib
 import hashlib
 import io
 import json
+import os
 import re
 import shutil
 import subprocess
 import zipfile
 from datetime import datetime, timezone
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import pytest
+import yaml
 
 from tests.workflow_support import REPO, outputs, snakemake
 
-CRATE = "data/tiny/publish/tiny.crate.zip"
+
+def _output_dir() -> str:
+    """The tiny run's output folder, as the config files the fixture copies set it."""
+    out = "data"
+    for name in ("config.yaml", "tiny.yaml"):
+        out = (yaml.safe_load((REPO / "config" / name).read_text()) or {}).get("output_dir", out)
+    return os.path.normpath(out)
+
+
+OUT = _output_dir()
+CRATE = f"{OUT}/publish/{PurePosixPath(OUT).name}.crate.zip"
+TOP = PurePosixPath(OUT).parts[0]  # the folder a copy of the run's files takes
 METADATA = "ro-crate-metadata.json"
 
 
@@ -86,13 +99,13 @@ def test_crate_holds_the_run_and_its_stages(published):
         names = zf.namelist()
     assert names[0] == METADATA and names[1:] == sorted(names[1:])
     assert {info.date_time for info in zipfile.ZipFile(crate).infolist()} == {(1980, 1, 1, 0, 0, 0)}
-    plots = [f"data/tiny/plots/{p.name}" for p in sorted((work / "data/tiny/plots").iterdir()) if p.is_file()]
+    plots = [f"{OUT}/plots/{p.name}" for p in sorted((work / f"{OUT}/plots").iterdir()) if p.is_file()]
     for name in plots + ["config/config.yaml", "config/tiny.yaml", "Snakefile",
                          "workflow/rules/explore.smk", "workflow/rules/publish.smk",
                          "workflow/schemas/config.schema.yaml", "environment.txt"]:
         assert name in names, name
     assert any(p.endswith(".png") for p in plots) and any(p.endswith(".svg") for p in plots)
-    assert "data/tiny/plots/results.md" in names and "data/tiny/plots/claims.json" in names
+    assert f"{OUT}/plots/results.md" in names and f"{OUT}/plots/claims.json" in names
     assert not [n for n in names if n.endswith(".parquet")]
     graph = _graph(crate)
     root = graph["./"]
@@ -106,7 +119,7 @@ def test_crate_holds_the_run_and_its_stages(published):
         e = graph[f"#file/{rel}"]
         assert e["sha256"] == _sha(path) and e["contentSize"] == str(path.stat().st_size)
     # the software of the run, as its sidecars record it
-    side = json.loads((work / "data/tiny/plots/fig5_error.provenance.json").read_text())["packages"]
+    side = json.loads((work / f"{OUT}/plots/fig5_error.provenance.json").read_text())["packages"]
     for name in ("python", "snakemake", "reuse"):
         assert graph[f"#software/{name}"]["version"] == side[name]
     # each stage an action: the rule, the inputs and parameters its output's metadata records
@@ -117,8 +130,8 @@ def test_crate_holds_the_run_and_its_stages(published):
     assert {"rule explore", "rule transfer_bins", "rule reuse_babbling", "rule evaluate_explore",
             "rule evaluate_reuse", "rule fig4", "rule fig5", "rule fig6", "rule fig7", "rule coverage",
             "rule claims"} <= rules
-    for rel in ("data/tiny/explore/cube/rep1.parquet", "data/tiny/transfer/cube/rep1.parquet",
-                "data/tiny/reuse/cube-ball/rep1.parquet", "data/tiny/evaluate/reuse/cube-ball/rep1.parquet"):
+    for rel in (f"{OUT}/explore/cube/rep1.parquet", f"{OUT}/transfer/cube/rep1.parquet",
+                f"{OUT}/reuse/cube-ball/rep1.parquet", f"{OUT}/evaluate/reuse/cube-ball/rep1.parquet"):
         meta = file_metadata(work / rel)
         act = actions[f"#action/{rel}"]
         assert _ids(act["result"]) == [f"#file/{rel}"]
@@ -131,7 +144,7 @@ def test_crate_holds_the_run_and_its_stages(published):
                                    else json.dumps(v, sort_keys=True)), key
     fig5 = actions["#action/data/tiny/plots/fig5_error.png"]
     assert graph[fig5["instrument"]["@id"]]["name"] == "rule fig5"
-    record = json.loads((work / "data/tiny/plots/fig5_error.provenance.json").read_text())
+    record = json.loads((work / f"{OUT}/plots/fig5_error.provenance.json").read_text())
     assert [o for o in _ids(fig5["object"]) if o.startswith("#file/")] == [f"#file/{n['path']}" for n in record["inputs"]]
     run = actions["#run"]
     assert run["instrument"] == {"@id": "Snakefile"}
@@ -151,12 +164,12 @@ def test_publish_refuses_a_run_that_changed(published, tmp_path):
     work, _ = published
     copy = tmp_path / "work"
     shutil.copytree(work, copy, ignore=shutil.ignore_patterns("logs", "publish", ".snakemake"))
-    rel = "data/tiny/explore/cube/rep0.parquet"
-    shutil.copy(copy / "data/tiny/explore/cube/rep1.parquet", copy / rel)
+    rel = f"{OUT}/explore/cube/rep0.parquet"
+    shutil.copy(copy / f"{OUT}/explore/cube/rep1.parquet", copy / rel)
     out = copy / CRATE
     with pytest.raises(ReuseError, match=f"changed: {rel}") as exc:
-        build_crate(out, outputs=[f"data/tiny/plots/fig5_error.{e}" for e in ("png", "svg", "provenance.json")],
-                    lineage=[], config_files=["config/config.yaml"], root=copy, repo=REPO)
+        build_crate(out, outputs=[f"{OUT}/plots/fig5_error.{e}" for e in ("png", "svg", "provenance.json")],
+                    lineage=[], config_files=["config/config.yaml"], root=copy, repo=REPO, output_dir=OUT)
     assert "\n" not in str(exc.value) and not out.exists()
 
 
@@ -231,10 +244,10 @@ def test_one_tampered_byte_of_a_figure_is_one_line(published, tmp_path):
     _, crates = published
 
     def flip(name, data):
-        return data[:100] + bytes([data[100] ^ 1]) + data[101:] if name == "data/tiny/plots/fig5_error.png" else data
+        return data[:100] + bytes([data[100] ^ 1]) + data[101:] if name == f"{OUT}/plots/fig5_error.png" else data
 
     lines = _problem_lines(_cli("--crate", str(_rewrite(_crate(crates, "first"), tmp_path / "t.zip", flip))))
-    assert len(lines) == 1 and "data/tiny/plots/fig5_error.png" in lines[0], lines
+    assert len(lines) == 1 and f"{OUT}/plots/fig5_error.png" in lines[0], lines
 
 
 def test_a_swapped_figure_with_its_hash_edited_is_caught(published, tmp_path):
@@ -242,27 +255,27 @@ def test_a_swapped_figure_with_its_hash_edited_is_caught(published, tmp_path):
     figure's sidecar still names the figure it drew."""
     _, crates = published
     with zipfile.ZipFile(_crate(crates, "first")) as zf:
-        other = zf.read("data/tiny/plots/fig6_robustness.png")
+        other = zf.read(f"{OUT}/plots/fig6_robustness.png")
     sha = hashlib.sha256(other).hexdigest()
 
     def swap(name, data):
-        if name == "data/tiny/plots/fig5_error.png":
+        if name == f"{OUT}/plots/fig5_error.png":
             return other
         if name == METADATA:
             meta = json.loads(data)
             for e in meta["@graph"]:
-                if e["@id"] == "data/tiny/plots/fig5_error.png":
+                if e["@id"] == f"{OUT}/plots/fig5_error.png":
                     e["sha256"], e["contentSize"] = sha, str(len(other))
             return json.dumps(meta).encode()
         return data
 
     lines = _problem_lines(_cli("--crate", str(_rewrite(_crate(crates, "first"), tmp_path / "s.zip", swap))))
-    assert len(lines) == 1 and "data/tiny/plots/fig5_error.png" in lines[0], lines
+    assert len(lines) == 1 and f"{OUT}/plots/fig5_error.png" in lines[0], lines
 
 
 def test_a_tampered_run_file_in_the_crate_is_one_line(published, tmp_path):
     _, crates = published
-    rel = "data/tiny/explore/cube/rep0.parquet"
+    rel = f"{OUT}/explore/cube/rep0.parquet"
 
     def flip(name, data):
         return data[:-20] + bytes([data[-20] ^ 1]) + data[-19:] if name == rel else data
@@ -276,9 +289,9 @@ def test_a_swapped_run_file_on_disk_is_one_line(published, tmp_path, crate):
     """Another repetition's run copied over a run file of the tree the crate was built from."""
     work, crates = published
     copy = tmp_path / "work"
-    shutil.copytree(work / "data", copy / "data", ignore=shutil.ignore_patterns("logs", "publish"))
-    rel = "data/tiny/explore/cube/rep0.parquet"
-    shutil.copy(copy / "data/tiny/explore/cube/rep1.parquet", copy / rel)
+    shutil.copytree(work / TOP, copy / TOP, ignore=shutil.ignore_patterns("logs", "publish"))
+    rel = f"{OUT}/explore/cube/rep0.parquet"
+    shutil.copy(copy / f"{OUT}/explore/cube/rep1.parquet", copy / rel)
     lines = _problem_lines(_cli("--crate", str(_crate(crates, crate)), "--data", str(copy)))
     assert len(lines) == 1 and rel in lines[0], lines
     assert _cli("--crate", str(_crate(crates, crate))).returncode == 0  # the crate alone still holds together

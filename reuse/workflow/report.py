@@ -56,3 +56,13 @@ def banner(cfg: dict, configs: str) -> list[str]:
                      f"interactions, against the paper's {reps} of {n}. Its figures and claims are a quick "
                      "look, not a reproduction.")
     return notes
+
+
+def check_or_exit(cfg: dict, figure_rules, files, overrides: dict) -> list[str]:
+    """In the Snakefile, for `--report`: stop with one line when the figures are not this config's
+    (each rule's `provenance` output and `config_hash` param); else the landing page's notes."""
+    configs = describe_configs(files, overrides)
+    problem = mismatch({r.output.provenance: r.params.config_hash for r in figure_rules}, ".", configs)
+    if problem:
+        raise SystemExit(f"report error: {problem}")
+    return banner(cfg, configs)

@@ -179,16 +179,14 @@ rule results:
         "../scripts/results.py"
 
 
-# `snakemake --report`: the report shows this config's run or nothing (reuse.workflow.report).
+# `snakemake --report`: the report shows this config's run or nothing (reuse.workflow.report);
+# the banner is read by workflow/report/workflow.rst.
 from reuse.workflow import report as wfreport  # noqa: E402
 
 if wfreport.building_report(sys.argv):
-    _CONFIGS = wfreport.describe_configs(_FILES + list(workflow.overwrite_configfiles),
-                                         dict(workflow.config_settings.config))
-    _problem = wfreport.mismatch(
-        {r.output.provenance: r.params.config_hash
-         for r in (rules.fig4, rules.fig5, rules.coverage, rules.fig6, rules.fig7, rules.claims)},
-        ".", _CONFIGS)
-    if _problem:
-        raise SystemExit(f"report error: {_problem}")
-    config["report_banner"] = wfreport.banner(_CFG, _CONFIGS)  # read by workflow/report/workflow.rst
+    config["report_banner"] = wfreport.check_or_exit(
+        _CFG,
+        [rules.fig4, rules.fig5, rules.coverage, rules.fig6, rules.fig7, rules.claims],
+        _FILES + list(workflow.overwrite_configfiles),
+        dict(workflow.config_settings.config),
+    )

@@ -14,9 +14,11 @@ rule publish:
     log:
         L.log("publish", "crate"),
     localrule: True
+    conda:
+        "../envs/reuse.yaml"
     params:
         repo=str(REPO),
-        output_dir=L.root,
+        output_dir=lambda w: L.root,
         with_data=config["publish_with_data"],
         overrides=dict(workflow.config_settings.config),
     script:

@@ -303,3 +303,19 @@ def test_not_a_crate_is_one_line(tmp_path):
     proc = _cli("--crate", str(bad))
     assert proc.returncode == 2 and proc.stderr.strip().startswith("error: ") and len(proc.stderr.splitlines()) == 1
     assert "x.crate.zip: not a readable zip file" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_member_outside_the_crate_or_unlisted_is_one_line(published, tmp_path):
+    _, crates = published
+    evil = tmp_path / "evil.zip"
+    with zipfile.ZipFile(evil, "w") as zf:
+        zf.writestr(METADATA, "{}")
+        zf.writestr("../outside.txt", "x")
+    proc = _cli("--crate", str(evil))
+    assert proc.returncode == 2 and "'../outside.txt' is not a plain relative file name" in proc.stderr
+    assert len(proc.stderr.splitlines()) == 1 and not (tmp_path.parent / "outside.txt").exists()
+    extra = _rewrite(_crate(crates, "first"), tmp_path / "extra.zip", lambda name, data: data)
+    with zipfile.ZipFile(extra, "a") as zf:
+        zf.writestr(f"{OUT}/plots/extra.png", b"not vouched for")
+    lines = _problem_lines(_cli("--crate", str(extra)))
+    assert lines == [f"unlisted: {OUT}/plots/extra.png: in the crate, not recorded in {METADATA}"]

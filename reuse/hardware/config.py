@@ -22,7 +22,8 @@ from ..robot import description as robot
 from ..errors import ConfigError
 from ..safefile import read_text
 
-DEFAULT_PATH = Path(__file__).resolve().parents[2] / "config" / "hardware.yaml"
+# A link to config/hardware.yaml in the repo, the file itself in a wheel (as tasks.yaml).
+DEFAULT_PATH = (Path(__file__).resolve().parents[1] / "_config" / "hardware.yaml").resolve()
 SOFT_LIMIT_MARGIN_DEG = 3.0
 CONFIG_MAX_BYTES = 2**20  # a hand-written YAML file; bounds what a wrong path can make us read
 CAPTURE_SOURCES = ("fk", "natnet", "motive-csv")

@@ -13,7 +13,8 @@ from pathlib import Path
 
 from ..errors import ConfigError
 
-DEFAULT_TASKS_FILE = Path(__file__).resolve().parents[2] / "config" / "tasks.yaml"
+# reuse/_config/tasks.yaml links to config/tasks.yaml (the one copy); a wheel holds the file itself.
+DEFAULT_TASKS_FILE = (Path(__file__).resolve().parents[1] / "_config" / "tasks.yaml").resolve()
 TASKS_FILE_MAX_BYTES = 2**20
 SHAPES = ("cube", "ball")
 

@@ -49,7 +49,7 @@ from reuse.stages.runner import run_to_file  # noqa: E402
 from reuse.exploration.transfer import transfer_bins  # noqa: E402
 from reuse.learning.inverse import LBFGSBInverse, nearest_effect_index  # noqa: E402
 from reuse.learning.lwlr import LWLRForwardModel  # noqa: E402
-from reuse.runfiles import read_run  # noqa: E402
+from reuse.store.runfiles import read_run  # noqa: E402
 from reuse.salience import salient  # noqa: E402
 from reuse.sim.task import load_tasks  # noqa: E402
 

@@ -59,7 +59,7 @@ def child(kind: str, n: int, source: str | None, out: str) -> dict:
     from reuse.exploration.explore import ExplorationParams, Explorer
     from reuse.stages.functions import load_reuse_bins
     from reuse.exploration.transfer import transfer_bins
-    from reuse.runfiles import make_metadata, read_run, write_bins, write_run
+    from reuse.store.runfiles import make_metadata, read_run, write_bins, write_run
     from reuse.sim.task import load_tasks
 
     tasks = load_tasks()

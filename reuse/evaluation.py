@@ -27,7 +27,7 @@ import numpy as np
 
 from .errors import ReuseError
 from .profiling import timed_function
-from .safefile import check_memory
+from .files.safefile import check_memory
 from .salience import salient as is_salient
 
 N_TEST_GOALS = 150

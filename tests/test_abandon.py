@@ -8,7 +8,7 @@ from reuse.exploration.abandon import AbandonRule
 from reuse.exploration.explore import ExplorationParams
 from reuse.exploration.reuse import ReuseBins, reuse
 from reuse.stages.runner import run_to_file
-from reuse.runfiles import read_run
+from reuse.store.runfiles import read_run
 from tests.test_exploration import FAST, AnalyticEnvironment
 from tests.test_resume import CrashingEnvironment, _assert_same_run, _bins
 

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from reuse import runfiles as rf
+from reuse.store import runfiles as rf
 from reuse.plots import claims_markdown, effects_frame, energy_distance, measure_claims
 from reuse.plots.claims import GOAL_CONTACT_MIN, MOTOR_CONTACT_MAX, directions
 from reuse.plots.results import ResultsError, assemble, load_reasons, results_fragment

@@ -10,7 +10,7 @@ import pytest
 from PIL import Image
 
 from reuse.sim.environment import SimEnvironment
-from reuse.trajectory import read_trajectory
+from reuse.store.trajectory import read_trajectory
 from tests.conftest import folding_command, random_commands
 
 

@@ -12,7 +12,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from reuse.cli import main
-from reuse.runfiles import read_bins, read_evaluation, read_run, sha256_file
+from reuse.store.runfiles import read_bins, read_evaluation, read_run, sha256_file
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = ["--n", "60", "--k-boot", "35"]

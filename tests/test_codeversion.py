@@ -73,7 +73,7 @@ def _git(repo, *args):
 
 def _version(repo):
     """`code_version()` as a fresh process with the package of `repo` records it."""
-    out = subprocess.run([sys.executable, "-c", "from reuse.runfiles import code_version; print(code_version())"],
+    out = subprocess.run([sys.executable, "-c", "from reuse.store.runfiles import code_version; print(code_version())"],
                          cwd=repo, capture_output=True, text=True, timeout=60,
                          env={"PYTHONPATH": str(repo), "PATH": os.environ["PATH"]})
     assert out.returncode == 0, out.stderr[-2000:]

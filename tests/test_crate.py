@@ -123,7 +123,7 @@ def test_crate_holds_the_run_and_its_stages(published):
     for name in ("python", "snakemake", "reuse"):
         assert graph[f"#software/{name}"]["version"] == side[name]
     # each stage an action: the rule, the inputs and parameters its output's metadata records
-    from reuse.provenance import file_metadata
+    from reuse.store.provenance import file_metadata
 
     actions = {i: e for i, e in graph.items() if e.get("@type") == "CreateAction"}
     rules = {graph[e["instrument"]["@id"]]["name"] for e in actions.values() if e["instrument"]["@id"] != "Snakefile"}

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from reuse.runfiles import read_evaluation, read_run, sha256_file
+from reuse.store.runfiles import read_evaluation, read_run, sha256_file
 from reuse.salience import salient as is_salient
 from tests.workflow_support import dry_run_jobs, make_workdir, snakemake
 

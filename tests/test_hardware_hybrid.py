@@ -28,7 +28,7 @@ from reuse.hardware.motive import write_motive_csv
 from reuse.hardware.realtime import STOP_SIGNALS
 from reuse.hardware.natnet_client import FakeNatNetServer
 from reuse.hardware.replay import replay_run
-from reuse.runfiles import Step, make_metadata, read_run, read_steps, write_run
+from reuse.store.runfiles import Step, make_metadata, read_run, read_steps, write_run
 from reuse.sim.scene import run_marker_path
 from reuse.sim.task import resolve_task
 

@@ -26,7 +26,7 @@ from reuse.hardware.emulator import BusEmulator
 from reuse.hardware.hybrid import HybridEnvironment
 from reuse.hardware.journal import PREFIX
 from reuse.hardware.realtime import STOP_SIGNALS
-from reuse.runfiles import read_run
+from reuse.store.runfiles import read_run
 from reuse.sim.task import resolve_task
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -53,7 +53,7 @@ import reuse.hardware.hybrid as hybrid
 import reuse.hardware.journal as hjournal
 from reuse.stages.runner import run_to_file
 from reuse.hardware.driver import ArmDriver
-from reuse.journal import Journal
+from reuse.store.journal import Journal
 from tests.test_hardware_stops import PARAMS, SEED, hardware_env
 
 port, journal, out, config, point = sys.argv[1:]

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reuse import runfiles as rf
-from reuse.atomic import atomic_path
+from reuse.store import runfiles as rf
+from reuse.files.atomic import atomic_path
 from reuse.errors import OutputError
 from tests.test_runfiles import _meta, _steps
 
@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 WRITER = """
 import sys, time
-from reuse.atomic import atomic_path
+from reuse.files.atomic import atomic_path
 with atomic_path(sys.argv[1], suffix=".png") as tmp:
     tmp.write_bytes(b"half a figure")
     print("writing", flush=True)

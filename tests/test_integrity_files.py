@@ -15,8 +15,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from reuse import parquetio
-from reuse import runfiles as rf
+from reuse.store import parquetio
+from reuse.store import runfiles as rf
 from reuse.cli import main
 from reuse.errors import ConfigError, OutputError, RunFileError
 from tests.test_runfiles import _meta, _steps
@@ -247,7 +247,7 @@ def test_a_special_file_where_a_library_reads_a_whole_file_is_refused_at_once(tm
     from reuse.hardware.capture import CaptureError
     from reuse.hardware.config import load_config
     from reuse.hardware.motive import read_motive_csv
-    from reuse.sidecar import ProvenanceError, read_json
+    from reuse.store.sidecar import ProvenanceError, read_json
 
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)

@@ -16,7 +16,7 @@ import pytest
 
 from reuse.cli import main
 from reuse.errors import RunFileError
-from reuse.journal import Journal, journal_path, read_journal
+from reuse.store.journal import Journal, journal_path, read_journal
 
 ARGS = ["explore", "--task", "cube", "--seed", "3", "--n", "8", "--k-boot", "8"]
 
@@ -134,7 +134,7 @@ def test_a_bad_line_is_dropped_if_last_and_refused_before(tmp_path, caplog, bad,
     j.close()
     good = path.read_bytes().split(b"\n")[:-1]
     path.write_bytes(b"\n".join(good + [bad]) + b"\n")
-    with caplog.at_level(logging.WARNING, logger="reuse.journal"):
+    with caplog.at_level(logging.WARNING, logger="reuse.store.journal"):
         header, records, valid = read_journal(path)
     assert header["kind"] == "explore" and [r["step"]["t"] for r in records] == [0, 1, 2, 3]
     assert valid == len(b"\n".join(good)) + 1

@@ -9,10 +9,10 @@ import sys
 import numpy as np
 import pytest
 
-from reuse import runfiles as rf
+from reuse.store import runfiles as rf
 from reuse.cli import main
 from reuse.errors import OutputError
-from reuse.journal import Journal, OutputLock
+from reuse.store.journal import Journal, OutputLock
 from tests.test_runfiles import _meta, _steps
 
 
@@ -127,7 +127,7 @@ def test_disk_full_is_one_line(run_file, tmp_path, capsys, monkeypatch):
 
 HOLD = """
 import sys, time
-from reuse.journal import OutputLock
+from reuse.store.journal import OutputLock
 lock = OutputLock(sys.argv[1]).acquire()
 print("held", flush=True)
 time.sleep(60)

@@ -4,9 +4,9 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from reuse import runfiles as rf
+from reuse.store import runfiles as rf
 from reuse.errors import RunFileError
-from reuse.trajectory import read_trajectory
+from reuse.store.trajectory import read_trajectory
 from tests.test_runfiles import _meta, _steps
 
 
@@ -67,7 +67,7 @@ def test_metadata_and_column_names_are_checksummed(run_file):
 def test_trajectory_files_are_checksummed_too(tmp_path):
     from reuse.sim.environment import SimEnvironment
     from reuse.sim.task import load_tasks
-    from reuse.trajectory import write_trajectory
+    from reuse.store.trajectory import write_trajectory
 
     env = SimEnvironment(load_tasks()["cube"])
     outcome = env.execute(np.asarray(env.motor_bounds, float).mean(1), record=True)
@@ -84,7 +84,7 @@ def test_trajectory_files_are_checksummed_too(tmp_path):
 
 
 def test_lineage_reads_only_verified_metadata(run_file):
-    from reuse.provenance import ProvenanceError, file_metadata
+    from reuse.store.provenance import ProvenanceError, file_metadata
 
     assert file_metadata(run_file)["seed"] == 7
     table = pq.read_table(run_file)

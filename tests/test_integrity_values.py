@@ -7,7 +7,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from reuse import runfiles as rf
+from reuse.store import runfiles as rf
 from reuse.cli import main
 from reuse.errors import ConfigError
 from reuse.sim.task import Task, load_tasks

@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from reuse import runfiles as rf
+from reuse.store import runfiles as rf
 from reuse.plots import (Style, coverage_curves, effects_frame, end_positions, error_curves,
                          reused_command, robustness, save_figure, sweep_advantage, sweep_summary)
 from reuse.plots.workflow import curves_from_inputs, select_reused_command

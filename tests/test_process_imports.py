@@ -48,7 +48,7 @@ assert all(sys.modules[name] is _extensions.load(name) for name in _extensions.N
 READ = """
 import sys
 import pyarrow as pa
-from reuse.parquetio import read_table, write_table
+from reuse.store.parquetio import read_table, write_table
 
 path = sys.argv[1]
 write_table(pa.table({"x": [1.0, 2.0]}), {"schema": "test"}, path)

@@ -6,8 +6,8 @@ import shutil
 import numpy as np
 import pytest
 
-from reuse import provenance
-from reuse import runfiles as rf
+from reuse.store import provenance
+from reuse.store import runfiles as rf
 from reuse.cli import main
 from reuse.plots.workflow import write_provenance
 from reuse.sim.task import load_tasks

@@ -5,8 +5,8 @@ import json
 
 import pytest
 
-from reuse import runfiles as rf
-from reuse import sidecar
+from reuse.store import runfiles as rf
+from reuse.store import sidecar
 from reuse.cli import main
 from tests.test_provenance import _meta, _steps, tree  # noqa: F401  (the fixture)
 

@@ -7,7 +7,7 @@ import shutil
 import subprocess
 import sys
 
-from reuse.runfiles import sha256_file
+from reuse.store.runfiles import sha256_file
 from tests.workflow_support import REPO, snakemake
 
 RUN, OTHER = "data/tiny/reuse/cube-ball/rep0.parquet", "data/tiny/reuse/cube-ball/rep1.parquet"

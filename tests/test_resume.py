@@ -17,8 +17,8 @@ from reuse.exploration.explore import ExplorationParams
 from reuse.exploration.reuse import ReuseBins
 from reuse.stages.runner import run_to_file
 from reuse.exploration.transfer import transfer_bins
-from reuse.journal import journal_path
-from reuse.runfiles import read_run
+from reuse.store.journal import journal_path
+from reuse.store.runfiles import read_run
 from tests.test_exploration import AnalyticEnvironment
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -7,7 +7,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from reuse import runfiles as rf
+from reuse.store import runfiles as rf
 from reuse.errors import RunFileError
 from reuse.sim.task import load_tasks
 
@@ -235,7 +235,7 @@ def test_evaluation_round_trip(tmp_path):
 
 @pytest.mark.parametrize("chunks", [[[1.0, 2.0]], [[1.0, None], [None, 4.0, None]], [[None], []], [[]]])
 def test_null_mask_is_pyarrows_is_null(chunks):
-    from reuse.runcheck import null_mask
+    from reuse.store.runcheck import null_mask
 
     col = pa.chunked_array(chunks, pa.float64())
     assert null_mask(col).tolist() == col.is_null().to_pylist()

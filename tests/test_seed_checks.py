@@ -73,7 +73,7 @@ def test_reuse_refuses_bins_of_another_source_seed(tree, capsys):
     import numpy as np
 
     from reuse.robot import dmp
-    from reuse import runfiles as rf
+    from reuse.store import runfiles as rf
     from tests.test_provenance import _meta
 
     bins = "data/transfer/b3.parquet"  # made from the source run of seed 3

@@ -88,7 +88,7 @@ def test_all_figures_png_svg_and_sidecar(tiny):
 
 
 def side_sha(wd, path):
-    from reuse.runfiles import sha256_file
+    from reuse.store.runfiles import sha256_file
 
     return sha256_file(wd / path)
 

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from reuse import runfiles as rf
+from reuse.store import runfiles as rf
 from reuse.sim.environment import marker_path
 from tests.workflow_support import REPO, dry_run_jobs, make_workdir, snakemake
 

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from reuse.runfiles import read_bins, read_evaluation, read_run
+from reuse.store.runfiles import read_bins, read_evaluation, read_run
 from tests.workflow_support import MICRO, REPO, SNAKEFILE, configfiles, dry_run_jobs, make_workdir, snakemake
 
 READERS = {"explore": read_run, "reuse": read_run, "transfer": read_bins, "evaluate": read_evaluation}

@@ -8,7 +8,7 @@ import stat
 import sys
 
 from ..errors import CommandError, ReuseError
-from ..safefile import kind_of, read_text, why
+from ..files.safefile import kind_of, read_text, why
 
 
 def register(sub):
@@ -74,7 +74,7 @@ def run_episode(args) -> int:
     env, command = _environment(args, prefilter=not args.no_prefilter)
     outcome = env.execute(command, record=bool(args.record))
     if args.record:
-        from ..trajectory import write_trajectory
+        from ..store.trajectory import write_trajectory
 
         write_trajectory(outcome.recording, args.record, task=env.task, command=command,
                          truncated=outcome.truncated)

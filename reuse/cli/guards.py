@@ -21,11 +21,11 @@ import os
 import time
 from pathlib import Path
 
-from .. import safefile
-from ..atomic import check_output
+from ..files import safefile
+from ..files.atomic import check_output
 from ..errors import CommandError
 from ..exploration.grid import SensoryGrid
-from ..journal import OutputLock, journal_path
+from ..store.journal import OutputLock, journal_path
 
 log = logging.getLogger(__name__)
 

@@ -207,7 +207,7 @@ def _params(args, reuse: bool) -> ExplorationParams:
 @guarded()
 def run_explore(args) -> int:
     from ..stages.functions import explore_to_file
-    from ..parquetio import forgo_pandas
+    from ..store.parquetio import forgo_pandas
 
     forgo_pandas()
     _setup_logging()
@@ -221,7 +221,7 @@ def run_explore(args) -> int:
 @guarded("--bins")
 def run_reuse(args) -> int:
     from ..stages.functions import reuse_to_file
-    from ..parquetio import forgo_pandas
+    from ..store.parquetio import forgo_pandas
 
     forgo_pandas()
     _setup_logging()
@@ -235,7 +235,7 @@ def run_reuse(args) -> int:
 @guarded("--source")
 def run_transfer(args) -> int:
     from ..stages.functions import transfer_to_file
-    from ..parquetio import forgo_pandas
+    from ..store.parquetio import forgo_pandas
 
     forgo_pandas()
     transfer_to_file(args.source, args.out, args.grid_cells, args.saliency_cells, expect_seed=args.expect_seed)
@@ -249,8 +249,8 @@ def _check_evaluation_size(args) -> None:
     """Refuse, before any work, test goals that could be held neither in memory nor in the file."""
     from ..errors import CommandError
     from ..evaluation import check_size
-    from ..parquetio import METADATA_MAX_BYTES, row_count
-    from ..safefile import size_text
+    from ..store.parquetio import METADATA_MAX_BYTES, row_count
+    from ..files.safefile import size_text
 
     what = f"--n-goals {args.n_goals}"
     check_size(args.n_goals, row_count(args.run), what)
@@ -263,7 +263,7 @@ def _check_evaluation_size(args) -> None:
 @guarded("--run")
 def run_evaluate(args) -> int:
     from ..stages.functions import evaluate_to_file
-    from ..parquetio import forgo_pandas
+    from ..store.parquetio import forgo_pandas
 
     forgo_pandas()
     _check_evaluation_size(args)

@@ -32,7 +32,7 @@ def register(sub):
 
 def run(args) -> int:
     from ..errors import CommandError
-    from ..provenance import check_file
+    from ..store.provenance import check_file
 
     if args.crate is not None or args.data is not None:
         if args.crate is None or args.file is not None:

@@ -1,6 +1,6 @@
 """One interaction of EXPLORE / REUSE (or a hardware replay) as the explorer records it.
 
-Run files (reuse/runfiles.py) store one Step per row; journals store ``to_json`` per line.
+Run files (reuse/store/runfiles.py) store one Step per row; journals store ``to_json`` per line.
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ import yaml
 from . import control_table as ct
 from ..robot import description as robot
 from ..errors import ConfigError
-from ..safefile import read_text
+from ..files.safefile import read_text
 
 # A link to config/hardware.yaml in the repo, the file itself in a wheel (as tasks.yaml).
 DEFAULT_PATH = (Path(__file__).resolve().parents[1] / "_config" / "hardware.yaml").resolve()

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_path
+from ..files.atomic import atomic_path
 from ..errors import RunFileError
 
 PREFIX = "hardware_interaction_"  # cannot clash with a run's own files in a shared folder

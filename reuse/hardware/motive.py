@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..safefile import read_bytes
+from ..files.safefile import read_bytes
 from .capture import CaptureError
 
 UNIT_TO_MM = {"meters": 1000.0, "centimeters": 10.0, "millimeters": 1.0}

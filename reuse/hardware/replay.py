@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import RunFileError
-from ..runfiles import Step, make_metadata, read_run, read_steps, write_run
+from ..store.runfiles import Step, make_metadata, read_run, read_steps, write_run
 from ..salience import salient
 from ..sim.scene import run_marker_path
 from ..sim.task import Task

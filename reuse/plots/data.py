@@ -1,4 +1,4 @@
-"""Tidy frames from the Parquet files of the workflow (read through reuse.runfiles' validators).
+"""Tidy frames from the Parquet files of the workflow (read through reuse.store.runfiles' validators).
 
 Curves frame (one row per run and tick): t, error_mean, error_median, coverage_mm2 plus the
 labels condition ("reuse" | "no reuse"), source, target, pair ("cube->ball"; "" for no reuse),
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..runfiles import read_evaluation, read_run
+from ..store.runfiles import read_evaluation, read_run
 from ..salience import salient as is_salient
 from ..pairs import pair_name, pair_title  # noqa: F401  (the plots' names for pairs)
 

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from ..runfiles import read_run
+from ..store.runfiles import read_run
 from ..salience import salient
 from .data import evaluation_frame, pair_title
 from .figures import ERROR_LABEL, T_LABEL, _band, _grid

@@ -18,9 +18,9 @@ from pathlib import Path
 
 import yaml
 
-from ..atomic import atomic_path
+from ..files.atomic import atomic_path
 from ..errors import ReuseError
-from ..safefile import check_input, read_text
+from ..files.safefile import check_input, read_text
 
 FIGURES = (
     ("fig5_error", "Fig. 5 analogue: error of the target task with and without reuse (median, IQR)"),

@@ -10,7 +10,7 @@ import matplotlib
 matplotlib.use("Agg")  # headless, and the same rasteriser everywhere
 
 import matplotlib.pyplot as plt  # noqa: E402
-from ..atomic import atomic_path  # noqa: E402
+from ..files.atomic import atomic_path  # noqa: E402
 from ._seaborn import load as _load_seaborn  # noqa: E402
 
 sns = _load_seaborn()  # without scipy.stats: reuse/plots/_seaborn.py

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import provenance
-from ..atomic import atomic_path
+from ..store import provenance
+from ..files.atomic import atomic_path
 from ..errors import RunFileError
-from ..runfiles import read_run, sha256_file
+from ..store.runfiles import read_run, sha256_file
 from ..salience import salient as is_salient
 from .data import evaluation_frame
 from .style import Style, save_figure

@@ -17,10 +17,10 @@ import zipfile
 from datetime import datetime, timezone
 from pathlib import Path, PurePosixPath
 
-from ..atomic import atomic_path
+from ..files.atomic import atomic_path
 from ..errors import ReuseError
-from ..provenance import SUFFIX, file_metadata, load_record, verify
-from ..runfiles import _git, sha256_file
+from ..store.provenance import SUFFIX, file_metadata, load_record, verify
+from ..store.runfiles import _git, sha256_file
 
 CRATE_SUFFIX = ".crate.zip"
 METADATA = "ro-crate-metadata.json"

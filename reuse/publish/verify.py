@@ -9,9 +9,9 @@ import tempfile
 import zipfile
 from pathlib import Path, PurePosixPath
 
-from ..provenance import SUFFIX, file_metadata, load_record, verify
-from ..runfiles import sha256_file
-from ..sidecar import ProvenanceError, is_sha, read_json, shown
+from ..store.provenance import SUFFIX, file_metadata, load_record, verify
+from ..store.runfiles import sha256_file
+from ..store.sidecar import ProvenanceError, is_sha, read_json, shown
 from .build import ENVIRONMENT, METADATA
 
 

@@ -9,7 +9,7 @@ from ._bullet import pb
 from PIL import Image, ImageDraw
 
 from . import arm_model
-from ..atomic import atomic_path
+from ..files.atomic import atomic_path
 from .scene import MM
 
 WIDTH, HEIGHT = 480, 360

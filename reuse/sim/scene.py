@@ -7,9 +7,10 @@ every mode).
 The marker wakes it when it comes within touching range. An object that is never touched has
 not moved, so its effect is exactly the null effect: the prefilter, which skips physics when the
 marker never comes within reach, is exact; so is the early stop, which skips the steps where the
-object sleeps and the marker is out of reach. Each episode rebuilds the world from scratch:
-restoreState leaves Bullet's contact caches behind, and effects then depended on the episode
-before.
+object sleeps and the marker is out of reach. The world (table, arena, marker) is built once per
+scene; each episode starts with a fresh object and the marker put back into the world
+(`_rebuild`): restoreState leaves Bullet's contact caches behind, and effects then depended on
+the episode before.
 """
 
 from __future__ import annotations

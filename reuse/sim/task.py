@@ -160,7 +160,7 @@ def load_tasks(path: str | Path | None = None) -> dict[str, Task]:
     """All tasks of a tasks file (default `config/tasks.yaml`), validated."""
     import yaml  # here: the workflow's stage processes get their task as JSON and never load YAML
 
-    from ..safefile import read_text
+    from ..files.safefile import read_text
 
     path = Path(path) if path is not None else DEFAULT_TASKS_FILE
     text = read_text(path, TASKS_FILE_MAX_BYTES, "tasks file", ConfigError)  # never a FIFO, never without end

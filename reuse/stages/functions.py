@@ -46,8 +46,8 @@ def explore_to_file(env, params: ExplorationParams, seed: int, out, *, inputs=()
 def load_reuse_bins(path, motor_bounds, expect_source_seed: int | None = None):
     """ReuseBins from a bins file, checked against the target motor space (and, when given, made
     from the source run of that seed)."""
-    from ..provenance import check_seed
-    from ..runfiles import motor_columns, read_bins
+    from ..store.provenance import check_seed
+    from ..store.runfiles import motor_columns, read_bins
     from ..exploration.reuse import ReuseBins
 
     b = read_bins(path, motor_dim=motor_bounds.shape[0])
@@ -85,8 +85,8 @@ def transfer_to_file(source, out, grid_cells: int = ExplorationParams.grid_cells
                      saliency_cells: int = ExplorationParams.saliency_cells, *,
                      expect_seed: int | None = None) -> Path:
     """TRANSFER: the source run's commands binned by effect cell, written to the bins file ``out``."""
-    from ..provenance import check_seed
-    from ..runfiles import make_metadata, read_run, write_bins
+    from ..store.provenance import check_seed
+    from ..store.runfiles import make_metadata, read_run, write_bins
     from ..exploration.transfer import transfer_bins
 
     run = read_run(source)
@@ -109,8 +109,8 @@ def evaluate_to_file(task, run_path, out, *, n_goals: int, test_seed: int | None
                      reexecute: bool = False, inputs=(), expect_seed: int | None = None) -> Path:
     """e(t) and coverage of the run file ``run_path`` on the task's fixed test goals."""
     from .. import evaluation as ev
-    from ..provenance import check_seed
-    from ..runfiles import make_metadata, read_run, write_evaluation
+    from ..store.provenance import check_seed
+    from ..store.runfiles import make_metadata, read_run, write_evaluation
 
     run = read_run(run_path)
     check_seed(run_path, run.meta, expect_seed)

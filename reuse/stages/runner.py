@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import RunFileError
-from ..journal import Journal, check_header, journal_path, read_journal
-from ..runfiles import make_metadata, sha256_file, write_run
+from ..store.journal import Journal, check_header, journal_path, read_journal
+from ..store.runfiles import make_metadata, sha256_file, write_run
 from ..exploration.explore import ExplorationParams, Explorer
 from ..exploration.step import Step
 

@@ -27,15 +27,15 @@ _ENTRY = ["reuse.__main__", "reuse._exit", "reuse.cli"]
 _LEARNING_CLI = _STAGES + _ENTRY + ["reuse.cli.learning", "reuse.cli.guards"]
 STAGE_MODULES = {
     "explore": {"closure": ["reuse.stages.runner", "reuse.sim.environment"], "files": _LEARNING_CLI},
-    "transfer": {"closure": ["reuse.exploration.transfer", "reuse.runfiles"],
+    "transfer": {"closure": ["reuse.exploration.transfer", "reuse.store.runfiles"],
                  "files": _LEARNING_CLI + ["reuse.exploration.explore"]},
     "reuse": {"closure": ["reuse.stages.runner", "reuse.exploration.reuse", "reuse.sim.environment"],
               "files": _LEARNING_CLI},
-    "evaluate": {"closure": ["reuse.evaluation", "reuse.runfiles"], "files": _LEARNING_CLI},
-    "episode": {"closure": ["reuse.sim.environment", "reuse.trajectory", "reuse.robot.dmp"],
+    "evaluate": {"closure": ["reuse.evaluation", "reuse.store.runfiles"], "files": _LEARNING_CLI},
+    "episode": {"closure": ["reuse.sim.environment", "reuse.store.trajectory", "reuse.robot.dmp"],
                 "files": _ENTRY + ["reuse.cli.episode"]},
     # the plot adapters too: Snakemake's code trigger sees a script's path, not its text
-    "plots": {"closure": ["reuse.plots", "reuse.provenance", "reuse.trajectory"], "files": [],
+    "plots": {"closure": ["reuse.plots", "reuse.store.provenance", "reuse.store.trajectory"], "files": [],
               "paths": ["workflow/scripts/*.py"]},
 }
 # The stages behind each kind of figure: an evaluation change does not touch Fig. 7 (drawn

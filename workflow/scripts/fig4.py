@@ -7,7 +7,7 @@ sys.stderr = open(snakemake.log[0], "w")  # noqa: F821 - snakemake is injected
 
 from reuse.plots import Style, reused_command  # noqa: E402
 from reuse.plots.workflow import save_with_provenance  # noqa: E402
-from reuse.trajectory import read_trajectory  # noqa: E402
+from reuse.store.trajectory import read_trajectory  # noqa: E402
 
 sm = snakemake  # noqa: F821
 params = dict(sm.params.items())

@@ -28,7 +28,7 @@ import stat
 import zlib
 from pathlib import Path
 
-from .errors import OutputError, RunFileError
+from ..errors import OutputError, RunFileError
 
 log = logging.getLogger(__name__)
 

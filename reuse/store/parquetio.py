@@ -22,9 +22,9 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .atomic import atomic_path
-from .errors import OutputError, RunFileError
-from .safefile import open_regular, size_text
+from ..files.atomic import atomic_path
+from ..errors import OutputError, RunFileError
+from ..files.safefile import open_regular, size_text
 
 METADATA_KEY = b"reuse"
 COLUMNS_KEY = b"reuse.columns"

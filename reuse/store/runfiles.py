@@ -8,7 +8,7 @@ seed, backend, code_version, inputs {path: sha256}, plus schema extras). Nothing
 the host or the time, so the same run gives the same bytes; when and where go to the log.
 
 Writers build the table from plain arrays and replace the target atomically (temp file in the
-same folder, fsync, os.replace), with page checksums (reuse.parquetio). Readers check everything a later stage relies on and raise
+same folder, fsync, os.replace), with page checksums (reuse.store.parquetio). Readers check everything a later stage relies on and raise
 RunFileError naming the file and the field.
 """
 
@@ -25,11 +25,11 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from . import __version__
-from .errors import RunFileError
-from .exploration.step import Step  # the record a run file holds one row of (re-exported)
+from .. import __version__
+from ..errors import RunFileError
+from ..exploration.step import Step  # the record a run file holds one row of (re-exported)
 from .parquetio import read_json_table, write_table
-from .profiling import timed_function
+from ..profiling import timed_function
 from .runcheck import check_effects as _check_effects, column as _column, is_int as _is_int, motor_columns  # noqa: F401
 from .runcheck import motor_dim as _motor_dim
 
@@ -77,7 +77,7 @@ def code_version() -> str:
     when the package's files are not that commit's (modified, staged, deleted or untracked, or
     their state unknown). A mark, not a digest of the changes: both runs of one tree record the
     same version."""
-    package = Path(__file__).resolve().parent
+    package = Path(__file__).resolve().parents[1]
     commit = _git(package.parent, "rev-parse", "--short=12", "HEAD")
     if not commit:
         return __version__

@@ -23,7 +23,7 @@ import threading
 from pathlib import Path
 
 from . import safefile
-from .errors import OutputError
+from ..errors import OutputError
 
 _NAME_MAX = 255  # bytes per file name on the usual file systems
 _RANDOM = r"[a-z0-9_]{8}"  # the part tempfile.mkstemp adds between prefix and suffix

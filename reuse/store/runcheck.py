@@ -8,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 import pyarrow as pa
 
-from .errors import ConfigError, RunFileError
-from .sim.task import Task
+from ..errors import ConfigError, RunFileError
+from ..sim.task import Task
 
 
 def motor_columns(dim: int) -> list[str]:

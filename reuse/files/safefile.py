@@ -17,7 +17,7 @@ import os
 import stat
 from pathlib import Path
 
-from .errors import InputError, OutputError, ReuseError
+from ..errors import InputError, OutputError, ReuseError
 
 KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"), (stat.S_ISLNK, "a symbolic link"))

@@ -8,8 +8,8 @@ import json
 import re
 from pathlib import Path
 
-from .errors import ReuseError
-from .safefile import open_regular
+from ..errors import ReuseError
+from ..files.safefile import open_regular
 
 MAX_DEPTH = 16  # levels of inputs below a figure: evaluation, run, bins, source run, tasks file, ...
 MAX_JSON_BYTES = 64 << 20  # a sidecar (or a JSON input) larger than this is refused unread

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from importlib import metadata as _metadata
 from pathlib import Path
 
-from .atomic import atomic_path
+from ..files.atomic import atomic_path
 from .runfiles import sha256_file
-from .errors import ReuseError, RunFileError
+from ..errors import ReuseError, RunFileError
 from .sidecar import MAX_DEPTH, ProvenanceError, Shape, is_path, is_sha, read_json, shown
 
 SCHEMA = "provenance"
@@ -47,7 +47,7 @@ def package_versions() -> dict:
             out[name] = _metadata.version(name)
         except _metadata.PackageNotFoundError:
             out[name] = None
-    from . import __version__
+    from .. import __version__
 
     out["reuse"] = __version__
     return out

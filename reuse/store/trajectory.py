@@ -1,6 +1,6 @@
 """Trajectory files: one row per sample of one episode (simulated or captured on hardware).
 
-Schema `reuse.trajectory` version 1: time_s, q1..q6 (degrees), marker_x/y/z and object_x/y/z
+Schema `reuse.store.trajectory` version 1: time_s, q1..q6 (degrees), marker_x/y/z and object_x/y/z
 (mm, robot base frame), all float64; metadata key `reuse` holds JSON (schema, schema_version,
 task, command, truncated, backend, code_version).
 """
@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from .sim.environment import TRAJECTORY_COLUMNS, Recording
-from .errors import RunFileError
+from ..sim.environment import TRAJECTORY_COLUMNS, Recording
+from ..errors import RunFileError
 from .parquetio import read_json_table, write_table
 from .runfiles import code_version
 

@@ -15,7 +15,7 @@ seeds:
 
 # Tasks: the object of each scene. A task named as in config/tasks.yaml (cube, ball, cube2,
 # cube45, ball45) is that definition; keys given here override it (physics key by key). Any
-# other name gives every key of reuse.task.Task without a default (shape, size_mm, position_mm).
+# other name gives every key of reuse.sim.task.Task without a default (shape, size_mm, position_mm).
 # `backend: hardware` + `runs_dir` makes recorded run files the task's explorations.
 tasks:
   cube: {}

@@ -6,11 +6,11 @@ bus:
   baud_rate: 1000000
   protocol: 1.0
   packet_timeout_ms: null     # null: dynamixel-sdk's own (~34 ms incl. 2 x 16 ms USB latency timer)
-servos:                       # per joint, base to tip; the servo IDs and models are reuse/robot.py's
+servos:                       # per joint, base to tip; the servo IDs and models are reuse/robot/description.py's
   # ticks = 512 + zero_offset + direction * command_deg * 1023 / 300 (see docs/hardware.md)
   zero_offsets_ticks: [0, 0, 0, 0, 0, 0]
   directions: [1, 1, 1, 1, 1, 1]
-  # the joint ranges of reuse/robot.py +/- 3 deg; also written as the servo angle limits
+  # the joint ranges of reuse/robot/description.py +/- 3 deg; also written as the servo angle limits
   soft_limits_deg: [[-113, 113], [-102, 102], [-102, 102], [-123, 123], [-102, 102], [-102, 102]]
   torque_limit_pct: [50, 50, 50, 70, 50, 50]
   compliance_margin: 1        # ticks, both directions

@@ -1,6 +1,6 @@
 # Object-interaction tasks (docs/method.md section 4). Lengths in mm, mass in kg, positions in the robot
 # base frame. `physics` values are the implementer's choice (docs/method.md section 4.5): see
-# config/README.md. Every key is validated by reuse.task.Task.from_dict.
+# config/README.md. Every key is validated by reuse.sim.task.Task.from_dict.
 defaults: &defaults
   mass_kg: 0.05
   table_z_mm: 133.0

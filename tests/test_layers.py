@@ -14,6 +14,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 LINT = Path(sys.executable).with_name("lint-imports")
+ANSI = re.compile(r"\x1b\[[0-9;]*m")
 
 
 def _contracts() -> list[dict]:
@@ -26,12 +27,12 @@ def _layers() -> list[str]:
 
 
 def _lint(root: Path) -> subprocess.CompletedProcess:
-    """lint-imports on the package under `root` (its pyproject.toml, its `reuse`), without cache.
-    --verbose: the rich that roc-validator allows (< 14) refuses the two nested live displays of
-    import-linter's progress output, which --verbose turns off."""
+    """lint-imports on the package under `root` (its pyproject.toml, its `reuse`), without cache."""
     env = {**os.environ, "PYTHONPATH": str(root), "COLUMNS": "200"}
-    return subprocess.run([str(LINT), "--no-cache", "--verbose"], cwd=root, capture_output=True, text=True,
+    proc = subprocess.run([str(LINT), "--no-cache"], cwd=root, capture_output=True, text=True,
                           env=env, timeout=120)
+    proc.stdout = ANSI.sub("", proc.stdout)  # import-linter colours its report even into a pipe
+    return proc
 
 
 def test_the_package_keeps_its_contracts():

@@ -19,6 +19,7 @@ from reuse.store import parquetio
 from reuse.store import runfiles as rf
 from reuse.cli import main
 from reuse.errors import ConfigError, OutputError, RunFileError
+from tests.test_integrity_outputs import _one_line
 from tests.test_runfiles import _meta, _steps
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -28,14 +29,6 @@ AS_ROOT = pytest.mark.skipif(os.geteuid() != 0, reason="device nodes and mounts 
 @pytest.fixture
 def run_file(tmp_path):
     return rf.write_run(_steps(np.random.default_rng(3), n=12), tmp_path / "run.parquet", _meta(), 26)
-
-
-def _one_line(capsys, *parts):
-    err = capsys.readouterr().err
-    assert len(err.strip().splitlines()) == 1, err
-    for p in parts:
-        assert p in err, err
-    return err
 
 
 def _limit_memory():

@@ -75,6 +75,18 @@ def record(client, server, frames):
     return client.stop()
 
 
+def record_genuine(frames):
+    """A client's recording of `frames` genuine frames, with the perf_counter time it started at."""
+    with FakeNatNetServer(lambda t: GENUINE) as server:
+        client = connect(server)
+        try:
+            start = time.perf_counter()
+            t, _ = record(client, server, frames)
+        finally:
+            client.close()
+    return server, client, start, t
+
+
 def test_sockets_are_bound_to_the_local_interface_only():
     with FakeNatNetServer(lambda t: GENUINE) as server:
         before = udp_sockets()
@@ -172,13 +184,7 @@ def test_timestamp_glitches_are_dropped_and_do_not_shift_later_frames(monkeypatc
     """Frame 30 claims a time 1000 s ahead, frame 45 one 0.3 s behind: both are dropped,
     counted, and every other frame stays on the stream's 120 Hz line on perf_counter."""
     stamp_errors(monkeypatch, {30: 1000.0, 45: -0.3})
-    with FakeNatNetServer(lambda t: GENUINE) as server:
-        client = connect(server)
-        try:
-            start = time.perf_counter()
-            t, _ = record(client, server, 70)
-        finally:
-            client.close()
+    server, client, start, t = record_genuine(70)
     assert server.frames_sent > 46
     steps = np.diff(t) / PERIOD
     np.testing.assert_allclose(steps, np.round(steps), atol=1e-4)
@@ -191,13 +197,7 @@ def test_a_lasting_jump_of_the_stream_clock_is_followed_without_a_shift(monkeypa
     """From frame 30 on, every timestamp is 5 s later (Motive's timeline jumped): after a few
     frames the clock continues from them, and the local times stay continuous."""
     stamp_errors(monkeypatch, {n: 5.0 for n in range(30, 2000)})
-    with FakeNatNetServer(lambda t: GENUINE) as server:
-        client = connect(server)
-        try:
-            start = time.perf_counter()
-            t, _ = record(client, server, 70)
-        finally:
-            client.close()
+    server, client, start, t = record_genuine(70)
     steps = np.diff(t) / PERIOD
     assert np.all(steps > 0.5) and steps.max() < 4.5  # two frames lost at the jump, no 5 s step
     assert start - 0.05 < t[0] < start + 0.1 and t[-1] < time.perf_counter()
